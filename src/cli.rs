@@ -1,0 +1,68 @@
+//! Command line: `meniscus run CASE`, `meniscus check CASE`, `meniscus study CASE`.
+//! Everything after `--` goes to PETSc's options database unchanged
+//! (`meniscus run case.toml -- -ksp_monitor -pc_type gamg`).
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+/// meniscus: resolved CFD–DEM for free-surface flow on unstructured meshes.
+#[derive(Debug, Parser)]
+#[command(name = "meniscus", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a case end to end: mesh, solve, write fields and summary.json.
+    Run {
+        /// The case file (TOML).
+        case: PathBuf,
+        /// Output folder (default: out/<case folder>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Do not write XDMF/HDF5 fields.
+        #[arg(long)]
+        no_fields: bool,
+        /// PETSc options, after `--`.
+        #[arg(last = true)]
+        petsc: Vec<String>,
+    },
+    /// Validate a case and its mesh without solving; print what would be solved.
+    Check {
+        /// The case file (TOML).
+        case: PathBuf,
+        /// PETSc options, after `--`.
+        #[arg(last = true)]
+        petsc: Vec<String>,
+    },
+    /// Run the case's resolution ladder and report error against cost.
+    Study {
+        /// The case file (TOML) with a [study] section.
+        case: PathBuf,
+        /// Use only the first N levels of the ladder.
+        #[arg(long)]
+        levels: Option<usize>,
+        /// Output folder (default: out/<case folder>-study).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// PETSc options, after `--`.
+        #[arg(last = true)]
+        petsc: Vec<String>,
+    },
+}
+
+impl Command {
+    /// The PETSc options given after `--`.
+    pub fn petsc_args(&self) -> &[String] {
+        match self {
+            Command::Run { petsc, .. }
+            | Command::Check { petsc, .. }
+            | Command::Study { petsc, .. } => petsc,
+        }
+    }
+}

@@ -1,0 +1,25 @@
+//! meniscus: resolved CFD–DEM for gas–liquid–solid free-surface flow on unstructured
+//! polyhedral meshes (Xia & Kamlah 2024, the paper in `shared/seed/`).
+//!
+//! Layout (one physical effect per module; `step` and `simulation` order the stages):
+//! - [`mesh`]: gmsh import, polyhedral topology and geometry, partition, halo;
+//! - [`fields`]: cell fields and boundary conditions;
+//! - [`discretisation`]: explicit `fvc` and implicit `fvm` operators, `FvMatrix`;
+//! - [`linalg`]: the safe layer over `petsc-sys`;
+//! - [`case`]: the TOML case schema and its validation;
+//! - [`poisson`]: the scalar diffusion problem (verification of the operators);
+//! - [`simulation`], [`study`]: one run, and the accuracy-versus-cost ladder;
+//! - [`io`]: XDMF/HDF5 fields, `summary.json`, rank-0 log.
+#![warn(missing_docs)]
+
+pub mod case;
+pub mod discretisation;
+pub mod expr;
+pub mod fields;
+pub mod io;
+pub mod linalg;
+pub mod mesh;
+pub mod poisson;
+pub mod simulation;
+pub mod study;
+pub mod timers;

@@ -1,0 +1,121 @@
+//! The `meniscus` binary: parses the command line, starts MPI and PETSc, dispatches.
+//! Exit codes: 0 success, 2 bad input (case, mesh, command line), 1 solver failure.
+
+mod cli;
+
+use clap::Parser;
+use mpi::topology::Communicator;
+
+use cli::{Cli, Command};
+use meniscus::case::Case;
+use meniscus::linalg::Session;
+use meniscus::simulation::{self, RunOptions, SimError};
+use meniscus::{log0, study};
+
+fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
+    let world = session.world();
+    let rank = world.rank();
+    match cmd {
+        Command::Run {
+            case,
+            out,
+            no_fields,
+            ..
+        } => {
+            let case = Case::load(case)?;
+            let opts = RunOptions {
+                out: out.clone(),
+                write_fields: if *no_fields { Some(false) } else { None },
+                variant: None,
+                progress: true,
+            };
+            let s = simulation::run(&case, world, &opts)?;
+            let out = out
+                .clone()
+                .unwrap_or_else(|| simulation::default_out_dir(&case.path));
+            log0!(
+                rank,
+                "meniscus: done in {:.3} s wall, {:.3} s CPU; {}",
+                s.wall_s,
+                s.cpu_s,
+                s.metrics
+                    .iter()
+                    .filter(|(k, _)| k.ends_with("_error") || k.as_str() == "ksp_iterations")
+                    .map(|(k, v)| format!("{k} = {v:.6e}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            log0!(rank, "meniscus: output in {}", out.display());
+        }
+        Command::Check { case, .. } => {
+            let case = Case::load(case)?;
+            let report = simulation::check(&case, world)?;
+            if rank == 0 {
+                let q = &report.quality;
+                println!("case:      {}", case.path.display());
+                println!("effects:   {}", report.effects.join(", "));
+                if let Some(p) = &case.poisson {
+                    println!(
+                        "solves:    -div({} grad {f}) = {}   (exact: {})",
+                        p.diffusivity,
+                        p.source.text(),
+                        p.exact.as_ref().map_or("none", |e| e.text()),
+                        f = p.field
+                    );
+                }
+                println!("mesh:      {}", report.mesh);
+                println!(
+                    "cells:     {}   interior faces {}   boundary faces {}   volume {:.6e}",
+                    q.cells, q.interior_faces, q.boundary_faces, q.volume
+                );
+                println!(
+                    "quality:   non-orthogonality max {:.2} deg mean {:.2} deg; skewness max {:.3}; volume ratio max {:.3}; cell volume {:.3e}..{:.3e}",
+                    q.max_non_orthogonality,
+                    q.mean_non_orthogonality,
+                    q.max_skewness,
+                    q.max_volume_ratio,
+                    q.min_volume,
+                    q.max_volume
+                );
+                for (name, bc, n) in &report.patches {
+                    println!("patch:     {name:<12} {bc:<15} {n} faces");
+                }
+            }
+        }
+        Command::Study {
+            case, levels, out, ..
+        } => {
+            let case = Case::load(case)?;
+            let out = out.clone().unwrap_or_else(|| {
+                let d = simulation::default_out_dir(&case.path);
+                let name = d.file_name().map(|n| n.to_string_lossy().into_owned());
+                d.with_file_name(format!("{}-study", name.unwrap_or_default()))
+            });
+            study::run(&case, world, *levels, &out)?;
+            log0!(rank, "study: written to {}", out.display());
+        }
+    }
+    Ok(())
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let session = match Session::init(cli.command.petsc_args()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("meniscus: cannot start MPI/PETSc: {e}");
+            std::process::exit(1);
+        }
+    };
+    let code = match dispatch(&cli.command, &session) {
+        Ok(()) => 0,
+        Err(e) => {
+            if session.rank() == 0 {
+                eprintln!("meniscus: error: {e}");
+            }
+            e.exit_code()
+        }
+    };
+    drop(session);
+    std::process::exit(code);
+}

@@ -1,0 +1,562 @@
+//! Distributed polyhedral mesh.
+//!
+//! Every rank reads the gmsh file ([`gmsh::read_gmsh`]) and builds the face topology of
+//! the whole mesh ([`topology::GlobalTopology`]); the cell graph is then partitioned
+//! with PT-Scotch through PETSc's `MatPartitioning`, and cells are renumbered so that
+//! each rank owns one contiguous range of global cell ids (PETSc's MPIAIJ row ranges).
+//! Each rank keeps its owned cells, one layer of ghost cells (the face neighbours owned
+//! by other ranks, in increasing global id) and every face touching an owned cell.
+//!
+//! Faces follow OpenFOAM's convention: interior faces first, oriented from the owner
+//! (the lower *global* id) to the neighbour, then boundary faces grouped by patch. A
+//! face between an owned and a ghost cell (a processor face) is stored on both ranks with
+//! the same orientation and the same geometry, so a flux evaluated on it is bitwise the
+//! same on both sides. Cells are polyhedra and faces are vertex lists: nothing in the
+//! geometry or the operators depends on the element type.
+//!
+//! Limitation (for now): the file is read and its topology built on every rank; the
+//! local mesh is then extracted. This is fine to a few million cells on a node; a
+//! parallel reader replaces it later without changing [`Mesh`].
+
+pub mod geometry;
+pub mod gmsh;
+pub mod halo;
+pub mod quality;
+pub mod raw;
+pub mod topology;
+
+use std::path::{Path, PathBuf};
+
+use mpi::topology::{Communicator, SimpleCommunicator};
+use mpi::traits::*;
+
+pub use halo::Halo;
+pub use raw::{CellKind, RawMesh, Vec3};
+use topology::{GlobalTopology, NONE};
+
+/// Errors raised while reading or building a mesh. Each names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum MeshError {
+    /// The gmsh reader failed.
+    #[error(transparent)]
+    Gmsh(#[from] gmsh::GmshError),
+    /// An element whose own node order gives a non-positive volume.
+    #[error("{file}: inverted cell: {kind} element {element_tag} has volume {volume:.3e} (nodes in the wrong order or a tangled element)")]
+    InvertedCell {
+        /// Mesh file.
+        file: String,
+        /// gmsh element tag.
+        element_tag: usize,
+        /// Element kind.
+        kind: &'static str,
+        /// Signed volume found.
+        volume: f64,
+    },
+    /// A boundary face that lies in no 2D physical group.
+    #[error("{file}: boundary face with nodes {nodes:?} (centre {centre:?}) of element {element_tag} belongs to no physical group; every boundary surface needs a named 2D physical group (a patch)")]
+    UnpatchedBoundaryFace {
+        /// Mesh file.
+        file: String,
+        /// gmsh tag of the element owning the face.
+        element_tag: usize,
+        /// gmsh node tags of the face.
+        nodes: Vec<usize>,
+        /// Face centroid.
+        centre: Vec3,
+    },
+    /// Two cells lying on the same side of their shared face.
+    #[error("{file}: tangled cells: elements {element_tags:?} lie on the same side of their shared face at {centre:?} (overlapping elements; remesh)")]
+    Tangled {
+        /// Mesh file.
+        file: String,
+        /// gmsh tags of the two elements.
+        element_tags: [usize; 2],
+        /// Face centroid.
+        centre: Vec3,
+    },
+    /// A face shared by more than two elements.
+    #[error("{file}: non-manifold mesh: face with nodes {nodes:?} of element {element_tag} is shared by more than two elements")]
+    NonManifold {
+        /// Mesh file.
+        file: String,
+        /// gmsh element tag.
+        element_tag: usize,
+        /// gmsh node tags of the face.
+        nodes: Vec<usize>,
+    },
+    /// Something the mesh code does not handle.
+    #[error("{file}: unsupported: {what}")]
+    Unsupported {
+        /// Mesh file.
+        file: String,
+        /// What it was.
+        what: String,
+    },
+    /// Generating a mesh from a .geo file failed.
+    #[error("{file}: gmsh failed: {message}")]
+    Generate {
+        /// The .geo file.
+        file: String,
+        /// gmsh's output or the reason.
+        message: String,
+    },
+    /// Partitioning failed.
+    #[error("partitioning {file} failed: {source}")]
+    Partition {
+        /// Mesh file.
+        file: String,
+        /// PETSc's error.
+        source: crate::linalg::LinalgError,
+    },
+}
+
+/// A named range of boundary faces (a gmsh 2D physical group).
+#[derive(Debug, Clone)]
+pub struct Patch {
+    /// Physical group name.
+    pub name: String,
+    /// First face of the patch in the local face numbering.
+    pub start: usize,
+    /// Number of local faces on the patch.
+    pub len: usize,
+}
+
+impl Patch {
+    /// Local face indices of the patch.
+    pub fn faces(&self) -> std::ops::Range<usize> {
+        self.start..self.start + self.len
+    }
+}
+
+/// One rank's part of the mesh with its ghost layer and geometry.
+pub struct Mesh {
+    /// Communicator the mesh is distributed over (a duplicate of the caller's).
+    pub comm: SimpleCommunicator,
+    /// The mesh file.
+    pub source: PathBuf,
+    /// Owned cells: local ids `0..n_owned`.
+    pub n_owned: usize,
+    /// Ghost cells: local ids `n_owned..n_owned + n_ghost`.
+    pub n_ghost: usize,
+    /// Global id of local cell 0.
+    pub global_start: usize,
+    /// Number of cells over all ranks.
+    pub n_global: usize,
+    /// First global id of each rank, plus the total (length `size + 1`).
+    pub rank_starts: Vec<usize>,
+    /// Global id of each ghost cell.
+    pub ghost_global: Vec<usize>,
+    /// Points used by local faces [m].
+    pub points: Vec<Vec3>,
+    /// CSR offsets into `face_nodes`.
+    pub face_offsets: Vec<usize>,
+    /// Local point ids of each face, right-hand normal out of the owner.
+    pub face_nodes: Vec<usize>,
+    /// Number of interior faces (faces `0..n_internal`, the rest are boundary faces).
+    pub n_internal: usize,
+    /// Local owner cell of every face (for boundary faces always an owned cell).
+    pub owner: Vec<usize>,
+    /// Local neighbour cell of every interior face.
+    pub neighbour: Vec<usize>,
+    /// Boundary patches, in the order of the file's physical groups.
+    pub patches: Vec<Patch>,
+    /// Area vector of each face, out of the owner [m²].
+    pub face_area: Vec<Vec3>,
+    /// Face centroids [m].
+    pub face_centre: Vec<Vec3>,
+    /// Linear interpolation weight of the owner on each interior face:
+    /// $w = \mathbf S\cdot(\mathbf C_N - \mathbf c_f) / \mathbf S\cdot(\mathbf C_N - \mathbf C_P)$.
+    pub weight: Vec<f64>,
+    /// Cell volumes, owned then ghost [m³].
+    pub cell_volume: Vec<f64>,
+    /// Cell centroids, owned then ghost [m].
+    pub cell_centre: Vec<Vec3>,
+    /// CSR offsets into `cell_faces` (owned cells only).
+    pub cell_offsets: Vec<usize>,
+    /// Faces of each owned cell.
+    pub cell_faces: Vec<usize>,
+    /// gmsh element tag of each owned cell (error messages name cells by it).
+    pub element_tag: Vec<usize>,
+    /// Ghost exchange plan.
+    pub halo: Halo,
+}
+
+impl Mesh {
+    /// Reads a gmsh file and distributes it over `comm`.
+    pub fn read(path: &Path, comm: &SimpleCommunicator) -> Result<Mesh, MeshError> {
+        let raw = gmsh::read_gmsh(path)?;
+        Mesh::distribute(&raw, comm)
+    }
+
+    /// Builds the topology, partitions it over `comm` and extracts this rank's part.
+    pub fn distribute(raw: &RawMesh, comm: &SimpleCommunicator) -> Result<Mesh, MeshError> {
+        let topo = GlobalTopology::build(raw)?;
+        let parts = partition(raw, &topo, comm)?;
+        Ok(Mesh::extract(raw, &topo, &parts, comm))
+    }
+
+    /// This rank.
+    pub fn rank(&self) -> usize {
+        self.comm.rank() as usize
+    }
+
+    /// Number of ranks.
+    pub fn size(&self) -> usize {
+        self.comm.size() as usize
+    }
+
+    /// Owned plus ghost cells.
+    pub fn n_local(&self) -> usize {
+        self.n_owned + self.n_ghost
+    }
+
+    /// Number of local faces.
+    pub fn n_faces(&self) -> usize {
+        self.owner.len()
+    }
+
+    /// Vertices (local point ids) of face `f`.
+    pub fn face(&self, f: usize) -> &[usize] {
+        &self.face_nodes[self.face_offsets[f]..self.face_offsets[f + 1]]
+    }
+
+    /// Faces of owned cell `c`.
+    pub fn faces_of(&self, c: usize) -> &[usize] {
+        &self.cell_faces[self.cell_offsets[c]..self.cell_offsets[c + 1]]
+    }
+
+    /// Global id of local cell `c` (owned or ghost).
+    pub fn global_id(&self, c: usize) -> usize {
+        if c < self.n_owned {
+            self.global_start + c
+        } else {
+            self.ghost_global[c - self.n_owned]
+        }
+    }
+
+    /// The patch a boundary face lies on.
+    pub fn patch_of(&self, f: usize) -> usize {
+        debug_assert!(f >= self.n_internal);
+        self.patches
+            .iter()
+            .position(|p| f < p.start + p.len)
+            .unwrap_or(self.patches.len() - 1)
+    }
+
+    /// Index of the patch named `name`.
+    pub fn patch_index(&self, name: &str) -> Option<usize> {
+        self.patches.iter().position(|p| p.name == name)
+    }
+
+    /// Exchanges ghost values of a field with `ncomp` components per cell.
+    pub fn exchange(&self, data: &mut [f64], ncomp: usize) {
+        self.halo.exchange(&self.comm, data, ncomp);
+    }
+
+    /// Sum over all ranks.
+    pub fn sum(&self, x: f64) -> f64 {
+        let mut out = 0.0;
+        self.comm
+            .all_reduce_into(&x, &mut out, mpi::collective::SystemOperation::sum());
+        out
+    }
+
+    /// Maximum over all ranks.
+    pub fn max(&self, x: f64) -> f64 {
+        let mut out = 0.0;
+        self.comm
+            .all_reduce_into(&x, &mut out, mpi::collective::SystemOperation::max());
+        out
+    }
+
+    /// Sum of an integer over all ranks.
+    pub fn sum_usize(&self, x: usize) -> usize {
+        let x = x as u64;
+        let mut out = 0u64;
+        self.comm
+            .all_reduce_into(&x, &mut out, mpi::collective::SystemOperation::sum());
+        out as usize
+    }
+
+    fn extract(
+        raw: &RawMesh,
+        topo: &GlobalTopology,
+        parts: &[usize],
+        comm: &SimpleCommunicator,
+    ) -> Mesh {
+        let rank = comm.rank() as usize;
+        let size = comm.size() as usize;
+        let n_cells = topo.n_cells();
+
+        // Contiguous renumbering: by part, then by file order within a part.
+        let mut counts = vec![0usize; size];
+        for &p in parts {
+            counts[p] += 1;
+        }
+        let mut rank_starts = vec![0usize; size + 1];
+        for r in 0..size {
+            rank_starts[r + 1] = rank_starts[r] + counts[r];
+        }
+        let mut next = rank_starts.clone();
+        let mut new_id = vec![0usize; n_cells];
+        for c in 0..n_cells {
+            new_id[c] = next[parts[c]];
+            next[parts[c]] += 1;
+        }
+        let (start, end) = (rank_starts[rank], rank_starts[rank + 1]);
+        let n_owned = end - start;
+        let owned = |g: usize| g >= start && g < end;
+
+        // Local faces: every face with an owned cell on either side.
+        let mut ghost_global: Vec<usize> = Vec::new();
+        let mut interior: Vec<(usize, usize, usize)> = Vec::new(); // (global owner, global neighbour, file face)
+        let mut boundary: Vec<(usize, usize, usize)> = Vec::new(); // (patch, global owner, file face)
+        for f in 0..topo.n_faces() {
+            let a = new_id[topo.owner[f]];
+            if topo.neighbour[f] == NONE {
+                if owned(a) {
+                    boundary.push((topo.patch[f], a, f));
+                }
+                continue;
+            }
+            let b = new_id[topo.neighbour[f]];
+            if owned(a) || owned(b) {
+                if !owned(a) {
+                    ghost_global.push(a);
+                }
+                if !owned(b) {
+                    ghost_global.push(b);
+                }
+                interior.push((a.min(b), a.max(b), f));
+            }
+        }
+        ghost_global.sort_unstable();
+        ghost_global.dedup();
+        let n_ghost = ghost_global.len();
+        let local_of = |g: usize| -> usize {
+            if owned(g) {
+                g - start
+            } else {
+                // ghost_global is sorted: binary search is exact.
+                n_owned + ghost_global.binary_search(&g).unwrap_or(0)
+            }
+        };
+        interior.sort_unstable_by_key(|&(a, b, _)| (local_of(a), local_of(b)));
+        boundary.sort_unstable_by_key(|&(p, a, _)| (p, a));
+
+        let mut point_local = vec![NONE; raw.nodes.len()];
+        let mut points = Vec::new();
+        let mut face_offsets = vec![0];
+        let mut face_nodes = Vec::new();
+        let mut owner = Vec::with_capacity(interior.len() + boundary.len());
+        let mut neighbour = Vec::with_capacity(interior.len());
+        let mut face_area = Vec::with_capacity(interior.len() + boundary.len());
+        let mut face_centre = Vec::with_capacity(interior.len() + boundary.len());
+        let mut push_face = |f: usize, flip: bool, face_nodes: &mut Vec<usize>| {
+            let nodes = topo.face(f);
+            let mut add = |n: usize| {
+                if point_local[n] == NONE {
+                    point_local[n] = points.len();
+                    points.push(raw.nodes[n]);
+                }
+                face_nodes.push(point_local[n]);
+            };
+            if flip {
+                add(nodes[0]);
+                for &n in nodes[1..].iter().rev() {
+                    add(n);
+                }
+            } else {
+                for &n in nodes {
+                    add(n);
+                }
+            }
+        };
+        for &(a, b, f) in &interior {
+            let flip = new_id[topo.owner[f]] != a;
+            push_face(f, flip, &mut face_nodes);
+            face_offsets.push(face_nodes.len());
+            owner.push(local_of(a));
+            neighbour.push(local_of(b));
+            let s = topo.face_area[f];
+            face_area.push(if flip { -s } else { s });
+            face_centre.push(topo.face_centre[f]);
+        }
+        let n_internal = interior.len();
+        let mut patches: Vec<Patch> = raw
+            .patches
+            .iter()
+            .map(|name| Patch {
+                name: name.clone(),
+                start: 0,
+                len: 0,
+            })
+            .collect();
+        for (k, &(p, a, f)) in boundary.iter().enumerate() {
+            push_face(f, false, &mut face_nodes);
+            face_offsets.push(face_nodes.len());
+            owner.push(local_of(a));
+            face_area.push(topo.face_area[f]);
+            face_centre.push(topo.face_centre[f]);
+            if patches[p].len == 0 {
+                patches[p].start = n_internal + k;
+            }
+            patches[p].len += 1;
+        }
+        // Empty patches sit where they would start, so ranges stay ordered.
+        let mut cursor = n_internal;
+        for p in &mut patches {
+            if p.len == 0 {
+                p.start = cursor;
+            }
+            cursor = p.start + p.len;
+        }
+
+        let mut old_of_new = vec![0usize; n_cells];
+        for c in 0..n_cells {
+            old_of_new[new_id[c]] = c;
+        }
+        let mut cell_volume = Vec::with_capacity(n_owned + n_ghost);
+        let mut cell_centre = Vec::with_capacity(n_owned + n_ghost);
+        let mut element_tag = Vec::with_capacity(n_owned);
+        for g in (start..end).chain(ghost_global.iter().copied()) {
+            let old = old_of_new[g];
+            cell_volume.push(topo.cell_volume[old]);
+            cell_centre.push(topo.cell_centre[old]);
+            if owned(g) {
+                element_tag.push(raw.cells[old].element_tag);
+            }
+        }
+
+        let mut cell_count = vec![0usize; n_owned + 1];
+        for f in 0..owner.len() {
+            if owner[f] < n_owned {
+                cell_count[owner[f] + 1] += 1;
+            }
+            if f < n_internal && neighbour[f] < n_owned {
+                cell_count[neighbour[f] + 1] += 1;
+            }
+        }
+        for c in 0..n_owned {
+            cell_count[c + 1] += cell_count[c];
+        }
+        let cell_offsets = cell_count.clone();
+        let mut fill = cell_count;
+        let mut cell_faces = vec![0usize; cell_offsets[n_owned]];
+        for f in 0..owner.len() {
+            if owner[f] < n_owned {
+                cell_faces[fill[owner[f]]] = f;
+                fill[owner[f]] += 1;
+            }
+            if f < n_internal && neighbour[f] < n_owned {
+                cell_faces[fill[neighbour[f]]] = f;
+                fill[neighbour[f]] += 1;
+            }
+        }
+
+        let weight = (0..n_internal)
+            .map(|f| {
+                let s = face_area[f];
+                let (p, n) = (cell_centre[owner[f]], cell_centre[neighbour[f]]);
+                let dn = s.dot(&(n - face_centre[f])).abs();
+                let dp = s.dot(&(face_centre[f] - p)).abs();
+                if dn + dp > 0.0 {
+                    dn / (dn + dp)
+                } else {
+                    0.5
+                }
+            })
+            .collect();
+
+        let halo = Halo::build(
+            rank,
+            &rank_starts,
+            &ghost_global,
+            n_owned,
+            &owner[..n_internal],
+            &neighbour,
+            |c| {
+                if c < n_owned {
+                    start + c
+                } else {
+                    ghost_global[c - n_owned]
+                }
+            },
+        );
+
+        Mesh {
+            comm: comm.duplicate(),
+            source: raw.source.clone(),
+            n_owned,
+            n_ghost,
+            global_start: start,
+            n_global: n_cells,
+            rank_starts,
+            ghost_global,
+            points,
+            face_offsets,
+            face_nodes,
+            n_internal,
+            owner,
+            neighbour,
+            patches,
+            face_area,
+            face_centre,
+            weight,
+            cell_volume,
+            cell_centre,
+            cell_offsets,
+            cell_faces,
+            element_tag,
+            halo,
+        }
+    }
+}
+
+/// Partitions the cell graph over the ranks of `comm`; returns the part of every cell.
+fn partition(
+    raw: &RawMesh,
+    topo: &GlobalTopology,
+    comm: &SimpleCommunicator,
+) -> Result<Vec<usize>, MeshError> {
+    let size = comm.size() as usize;
+    let n = topo.n_cells();
+    if size == 1 {
+        return Ok(vec![0; n]);
+    }
+    let rank = comm.rank() as usize;
+    let block = |r: usize| r * n / size;
+    let (lo, hi) = (block(rank), block(rank + 1));
+    let mut xadj = Vec::with_capacity(hi - lo + 1);
+    let mut adjncy = Vec::new();
+    xadj.push(0i32);
+    for c in lo..hi {
+        for &f in &topo.cell_faces[topo.cell_offsets[c]..topo.cell_offsets[c + 1]] {
+            let other = if topo.owner[f] == c {
+                topo.neighbour[f]
+            } else {
+                topo.owner[f]
+            };
+            if other != NONE {
+                adjncy.push(other as i32);
+            }
+        }
+        xadj.push(adjncy.len() as i32);
+    }
+    let local = crate::linalg::partition_graph(comm, &xadj, &adjncy, n, size).map_err(|e| {
+        MeshError::Partition {
+            file: raw.source.display().to_string(),
+            source: e,
+        }
+    })?;
+    let counts: Vec<i32> = (0..size)
+        .map(|r| (block(r + 1) - block(r)) as i32)
+        .collect();
+    let displs: Vec<i32> = (0..size).map(|r| block(r) as i32).collect();
+    let mut all = vec![0i32; n];
+    {
+        let mut partition = mpi::datatype::PartitionMut::new(&mut all[..], counts, displs);
+        comm.all_gather_varcount_into(&local[..], &mut partition);
+    }
+    Ok(all.into_iter().map(|p| p as usize).collect())
+}

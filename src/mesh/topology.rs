@@ -1,0 +1,225 @@
+//! Face-based topology of the whole (replicated) mesh, built from gmsh elements.
+//!
+//! Every element face is matched with its twin by its sorted vertex list; a face seen
+//! once is a boundary face and must coincide with a surface element of a physical group
+//! (its patch). A face seen three times is a non-manifold mesh and is rejected. Each
+//! element's own signed volume (from its gmsh node order) is checked before anything
+//! else, so an inverted element is named by its gmsh tag.
+
+use std::collections::HashMap;
+
+use super::geometry::{cell_volume_centroid, face_area_centroid};
+use super::raw::{RawMesh, Vec3};
+use super::MeshError;
+
+/// Marker for "no neighbour" (boundary face) and "no patch" (interior face).
+pub const NONE: usize = usize::MAX;
+
+/// Faces of the whole mesh in file numbering, each oriented out of its owner.
+#[derive(Debug, Clone)]
+pub struct GlobalTopology {
+    /// CSR offsets into `face_nodes`, length `n_faces + 1`.
+    pub face_offsets: Vec<usize>,
+    /// Vertex lists of all faces, ordered so the right-hand normal leaves the owner.
+    pub face_nodes: Vec<usize>,
+    /// Owner cell of each face (file numbering).
+    pub owner: Vec<usize>,
+    /// Neighbour cell of each face, or [`NONE`] on the boundary.
+    pub neighbour: Vec<usize>,
+    /// Patch of each boundary face, or [`NONE`] for interior faces.
+    pub patch: Vec<usize>,
+    /// Area vector of each face (outward from the owner) [m²].
+    pub face_area: Vec<Vec3>,
+    /// Centroid of each face [m].
+    pub face_centre: Vec<Vec3>,
+    /// Volume of each cell [m³].
+    pub cell_volume: Vec<f64>,
+    /// Centroid of each cell [m].
+    pub cell_centre: Vec<Vec3>,
+    /// CSR offsets into `cell_faces`, length `n_cells + 1`.
+    pub cell_offsets: Vec<usize>,
+    /// Faces of each cell.
+    pub cell_faces: Vec<usize>,
+}
+
+type FaceKey = [usize; 4];
+
+fn face_key(nodes: &[usize]) -> Result<FaceKey, usize> {
+    if nodes.len() > 4 {
+        return Err(nodes.len());
+    }
+    let mut k = [NONE; 4];
+    k[..nodes.len()].copy_from_slice(nodes);
+    k.sort_unstable();
+    Ok(k)
+}
+
+impl GlobalTopology {
+    /// Number of faces.
+    pub fn n_faces(&self) -> usize {
+        self.owner.len()
+    }
+
+    /// Number of cells.
+    pub fn n_cells(&self) -> usize {
+        self.cell_volume.len()
+    }
+
+    /// Vertices of face `f`.
+    pub fn face(&self, f: usize) -> &[usize] {
+        &self.face_nodes[self.face_offsets[f]..self.face_offsets[f + 1]]
+    }
+
+    /// Builds faces, matches boundary faces to patches and computes the geometry.
+    pub fn build(raw: &RawMesh) -> Result<Self, MeshError> {
+        let file = raw.source.display().to_string();
+        // Element-own orientation check first: an inverted element is a file defect.
+        for cell in &raw.cells {
+            let faces = cell.kind.faces().iter().map(|lf| {
+                let nodes: Vec<usize> = lf.iter().map(|&i| cell.nodes[i]).collect();
+                face_area_centroid(&raw.nodes, &nodes)
+            });
+            let faces: Vec<(Vec3, Vec3)> = faces.collect();
+            let (v, _) = cell_volume_centroid(faces.iter().copied());
+            if !(v > 0.0) {
+                return Err(MeshError::InvertedCell {
+                    file: file.clone(),
+                    element_tag: cell.element_tag,
+                    kind: cell.kind.name(),
+                    volume: v,
+                });
+            }
+        }
+
+        let n_guess: usize = raw.cells.iter().map(|c| c.kind.faces().len()).sum();
+        let mut index: HashMap<FaceKey, usize> = HashMap::with_capacity(n_guess / 2 + 16);
+        let mut face_offsets = vec![0];
+        let mut face_nodes = Vec::with_capacity(n_guess * 2);
+        let mut owner = Vec::with_capacity(n_guess / 2);
+        let mut neighbour = Vec::with_capacity(n_guess / 2);
+        let mut cell_offsets = vec![0];
+        let mut cell_faces = Vec::with_capacity(n_guess);
+        let mut local = Vec::with_capacity(4);
+        for (c, cell) in raw.cells.iter().enumerate() {
+            for lf in cell.kind.faces() {
+                local.clear();
+                local.extend(lf.iter().map(|&i| cell.nodes[i]));
+                let key = face_key(&local).map_err(|n| MeshError::Unsupported {
+                    file: file.clone(),
+                    what: format!("a face with {n} vertices"),
+                })?;
+                match index.get(&key) {
+                    None => {
+                        let f = owner.len();
+                        index.insert(key, f);
+                        face_nodes.extend_from_slice(&local);
+                        face_offsets.push(face_nodes.len());
+                        owner.push(c);
+                        neighbour.push(NONE);
+                        cell_faces.push(f);
+                    }
+                    Some(&f) => {
+                        if neighbour[f] != NONE || owner[f] == c {
+                            return Err(MeshError::NonManifold {
+                                file: file.clone(),
+                                element_tag: cell.element_tag,
+                                nodes: local.iter().map(|n| n + 1).collect(),
+                            });
+                        }
+                        neighbour[f] = c;
+                        cell_faces.push(f);
+                    }
+                }
+            }
+            cell_offsets.push(cell_faces.len());
+        }
+
+        let n_faces = owner.len();
+        let mut patch = vec![NONE; n_faces];
+        for bf in &raw.boundary_faces {
+            let Ok(key) = face_key(&bf.nodes) else {
+                continue;
+            };
+            if let Some(&f) = index.get(&key) {
+                if neighbour[f] == NONE {
+                    patch[f] = bf.patch;
+                }
+                // Surface elements on interior faces (baffles, internal groups) are
+                // not boundaries: ignored.
+            }
+        }
+
+        let mut face_area = Vec::with_capacity(n_faces);
+        let mut face_centre = Vec::with_capacity(n_faces);
+        for f in 0..n_faces {
+            let (s, c) = face_area_centroid(
+                &raw.nodes,
+                &face_nodes[face_offsets[f]..face_offsets[f + 1]],
+            );
+            face_area.push(s);
+            face_centre.push(c);
+        }
+
+        for f in 0..n_faces {
+            if neighbour[f] == NONE && patch[f] == NONE {
+                let cell = &raw.cells[owner[f]];
+                let nodes: Vec<usize> = face_nodes[face_offsets[f]..face_offsets[f + 1]]
+                    .iter()
+                    .map(|n| n + 1)
+                    .collect();
+                return Err(MeshError::UnpatchedBoundaryFace {
+                    file,
+                    element_tag: cell.element_tag,
+                    nodes,
+                    centre: face_centre[f],
+                });
+            }
+        }
+
+        let n_cells = raw.cells.len();
+        let mut cell_volume = Vec::with_capacity(n_cells);
+        let mut cell_centre = Vec::with_capacity(n_cells);
+        for c in 0..n_cells {
+            let faces = cell_faces[cell_offsets[c]..cell_offsets[c + 1]]
+                .iter()
+                .map(|&f| {
+                    let s = if owner[f] == c {
+                        face_area[f]
+                    } else {
+                        -face_area[f]
+                    };
+                    (s, face_centre[f])
+                });
+            let (v, x) = cell_volume_centroid(faces);
+            cell_volume.push(v);
+            cell_centre.push(x);
+        }
+
+        // Cells on the same side of their shared face (gmsh can write such overlapping
+        // tetrahedra without a warning): the face normal must point from owner to neighbour.
+        for f in 0..n_faces {
+            let n = neighbour[f];
+            if n != NONE && (cell_centre[n] - cell_centre[owner[f]]).dot(&face_area[f]) <= 0.0 {
+                return Err(MeshError::Tangled {
+                    file,
+                    element_tags: [raw.cells[owner[f]].element_tag, raw.cells[n].element_tag],
+                    centre: face_centre[f],
+                });
+            }
+        }
+
+        Ok(GlobalTopology {
+            face_offsets,
+            face_nodes,
+            owner,
+            neighbour,
+            patch,
+            face_area,
+            face_centre,
+            cell_volume,
+            cell_centre,
+            cell_offsets,
+            cell_faces,
+        })
+    }
+}

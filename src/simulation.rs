@@ -1,0 +1,409 @@
+//! One run of a case: mesh, effects, solve, output, `summary.json`.
+//!
+//! Order: parse and validate the case, mesh it (`.geo` → gmsh, cached), read and
+//! distribute the mesh, build the effects the case enables, and only then create the
+//! output folder: bad input never leaves a half-written output behind.
+//!
+//! PETSc options, strongest first: prefixed options on the command line
+//! (`-u_pc_type gamg`); unprefixed command-line options (`-pc_type gamg`), which apply to
+//! every solver; the case's `[solver.<field>]`; the defaults
+//! ([`crate::linalg::default_poisson_options`]).
+
+use std::collections::BTreeMap;
+use std::hash::{Hash, Hasher};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use mpi::topology::{Communicator, SimpleCommunicator};
+use mpi::traits::*;
+
+use crate::case::{Case, CaseError};
+use crate::io::xdmf::XdmfWriter;
+use crate::io::Summary;
+use crate::linalg::{self, LinalgError};
+use crate::mesh::quality::Quality;
+use crate::mesh::{Mesh, MeshError, Vec3};
+use crate::poisson::Poisson;
+use crate::timers::{process_cpu_seconds, Timers};
+
+/// Why a run stopped. [`SimError::exit_code`] maps it to the CLI's exit status.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// Bad case file.
+    #[error(transparent)]
+    Case(#[from] CaseError),
+    /// Bad mesh file.
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    /// Case and mesh do not fit together (e.g. a patch without a condition).
+    #[error("{0}")]
+    Input(String),
+    /// A linear solve or PETSc call failed.
+    #[error("{stage}: {source}")]
+    Solver {
+        /// Where it failed.
+        stage: String,
+        /// PETSc's error.
+        source: LinalgError,
+    },
+    /// A field became NaN or infinite.
+    #[error("{stage}: field `{field}` is not finite in cell {cell} (gmsh element {element_tag}, centre {centre:?})")]
+    NonFinite {
+        /// Where it was detected.
+        stage: String,
+        /// Field name.
+        field: String,
+        /// Global cell id.
+        cell: usize,
+        /// gmsh element tag of the cell.
+        element_tag: usize,
+        /// Cell centre.
+        centre: Vec3,
+    },
+    /// Writing output failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// File or folder.
+        path: String,
+        /// OS error.
+        source: std::io::Error,
+    },
+    /// XDMF/HDF5 output failed.
+    #[error(transparent)]
+    Output(#[from] crate::io::xdmf::IoError),
+}
+
+impl SimError {
+    /// 2 for bad input (case, mesh, their combination), 1 for failures while solving.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            SimError::Case(_) | SimError::Mesh(_) | SimError::Input(_) => 2,
+            _ => 1,
+        }
+    }
+}
+
+/// How to run.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Output folder (created when the run starts writing).
+    pub out: Option<PathBuf>,
+    /// Override of `[output] fields`.
+    pub write_fields: Option<bool>,
+    /// Solver variant: its name prefixes the PETSc options prefix, its option string
+    /// overrides the solver settings (study comparisons).
+    pub variant: Option<(String, String)>,
+    /// Print progress (rank 0).
+    pub progress: bool,
+}
+
+/// The default output folder of a case: `out/<case folder>[-<file stem>]`.
+pub fn default_out_dir(case: &Path) -> PathBuf {
+    let stem = case.file_stem().and_then(|s| s.to_str()).unwrap_or("case");
+    let dir = case
+        .canonicalize()
+        .ok()
+        .and_then(|p| {
+            p.parent()
+                .and_then(|d| d.file_name())
+                .map(|d| d.to_string_lossy().into_owned())
+        })
+        .unwrap_or_else(|| "case".into());
+    if stem == "case" {
+        PathBuf::from("out").join(dir)
+    } else {
+        PathBuf::from("out").join(format!("{dir}-{stem}"))
+    }
+}
+
+fn geo_cache_path(geo: &Path, text: &str, params: &BTreeMap<String, f64>) -> PathBuf {
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    text.hash(&mut h);
+    for (k, v) in params {
+        k.hash(&mut h);
+        v.to_bits().hash(&mut h);
+    }
+    let stem = geo.file_stem().and_then(|s| s.to_str()).unwrap_or("mesh");
+    let tag: String = params.iter().map(|(k, v)| format!("_{k}{v}")).collect();
+    let base = std::env::var_os("MENISCUS_MESH_CACHE")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| std::env::temp_dir().join("meniscus-meshes"));
+    base.join(format!("{stem}{tag}_{:016x}.msh", h.finish()))
+}
+
+/// The `.msh` file of a case: the file itself, or its `.geo` meshed by gmsh (rank 0,
+/// cached by content and parameters). Collective.
+pub fn mesh_file(case: &Case, comm: &SimpleCommunicator) -> Result<PathBuf, SimError> {
+    let file = &case.mesh_file;
+    if file.extension().and_then(|e| e.to_str()) != Some("geo") {
+        return Ok(file.clone());
+    }
+    let geo_text = std::fs::read_to_string(file).map_err(|e| MeshError::Generate {
+        file: file.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let out = geo_cache_path(file, &geo_text, &case.mesh_parameters);
+    let mut status: i32 = 0;
+    let mut message = String::new();
+    if comm.rank() == 0 && !out.is_file() {
+        if let Some(dir) = out.parent() {
+            let _ = std::fs::create_dir_all(dir);
+        }
+        let tmp = out.with_extension(format!("{}.tmp.msh", std::process::id()));
+        let mut cmd = std::process::Command::new("gmsh");
+        cmd.arg("-3").arg(file);
+        for (k, v) in &case.mesh_parameters {
+            cmd.arg("-setnumber").arg(k).arg(v.to_string());
+        }
+        cmd.args(["-format", "msh41", "-bin", "-v", "2", "-o"])
+            .arg(&tmp);
+        match cmd.output() {
+            Err(e) => {
+                status = 1;
+                message = format!("cannot run gmsh ({e}); install it (ci/setup.sh)");
+            }
+            Ok(o) if !o.status.success() || !tmp.is_file() => {
+                status = 1;
+                message = String::from_utf8_lossy(&o.stderr).trim().to_string()
+                    + String::from_utf8_lossy(&o.stdout).trim();
+            }
+            Ok(_) => {
+                if let Err(e) = std::fs::rename(&tmp, &out) {
+                    status = 1;
+                    message = e.to_string();
+                }
+            }
+        }
+    }
+    comm.process_at_rank(0).broadcast_into(&mut status);
+    if status != 0 {
+        return Err(MeshError::Generate {
+            file: file.display().to_string(),
+            message: if comm.rank() == 0 {
+                message
+            } else {
+                "see rank 0".into()
+            },
+        }
+        .into());
+    }
+    Ok(out)
+}
+
+/// Reads and distributes the case's mesh. Collective.
+pub fn load_mesh(case: &Case, comm: &SimpleCommunicator) -> Result<Mesh, SimError> {
+    let file = mesh_file(case, comm)?;
+    Ok(Mesh::read(&file, comm)?)
+}
+
+/// Sets the PETSc options of one solver (see the module doc for the precedence).
+pub fn configure_solver(
+    case: &Case,
+    field: &str,
+    prefix: &str,
+    variant: Option<&str>,
+) -> Result<(), LinalgError> {
+    let set_if_absent = |name: &str, value: &Option<String>| -> Result<(), LinalgError> {
+        if !linalg::options_has(name) {
+            linalg::options_insert(&[(name.to_string(), value.clone())])?;
+        }
+        Ok(())
+    };
+    // A variant's own options win over everything else for its prefix.
+    if let Some(v) = variant {
+        for (k, val) in linalg::parse_option_string(v) {
+            let name = format!("-{prefix}{}", k.trim_start_matches('-'));
+            linalg::options_insert(&[(name, val)])?;
+        }
+    }
+    for (k, val) in linalg::options_all()? {
+        let bare = k.trim_start_matches('-');
+        let solver_key = ["ksp_", "pc_", "mat_", "mg_"]
+            .iter()
+            .any(|p| bare.starts_with(p));
+        if solver_key {
+            set_if_absent(&format!("-{prefix}{bare}"), &val)?;
+        }
+    }
+    for (k, val) in case.solver_options(field, prefix) {
+        set_if_absent(&k, &val)?;
+    }
+    for (k, val) in linalg::default_poisson_options(prefix) {
+        set_if_absent(&k, &val)?;
+    }
+    Ok(())
+}
+
+/// What `meniscus check` prints.
+#[derive(Debug, serde::Serialize)]
+pub struct CheckReport {
+    /// Effects that would be built.
+    pub effects: Vec<&'static str>,
+    /// Mesh file read.
+    pub mesh: String,
+    /// Patches and their conditions.
+    pub patches: Vec<(String, String, usize)>,
+    /// Mesh size and quality.
+    pub quality: Quality,
+}
+
+/// Validates a case and its mesh without solving (collective).
+pub fn check(case: &Case, comm: &SimpleCommunicator) -> Result<CheckReport, SimError> {
+    let mesh = load_mesh(case, comm)?;
+    let quality = Quality::of(&mesh);
+    // Building the boundary conditions checks every patch has one.
+    let p = case
+        .poisson
+        .as_ref()
+        .ok_or_else(|| SimError::Input("no effect".into()))?;
+    let mut u = crate::fields::ScalarField::new(
+        &p.field,
+        &mesh,
+        vec![crate::fields::BoundaryCondition::ZeroGradient; mesh.patches.len()],
+    );
+    crate::poisson::boundary_conditions(&mesh, case, p.exact.as_ref(), &mut u)?;
+    let patches = mesh
+        .patches
+        .iter()
+        .zip(&u.bcs)
+        .map(|(patch, bc)| {
+            (
+                patch.name.clone(),
+                bc.name().to_string(),
+                mesh.sum_usize(patch.len),
+            )
+        })
+        .collect();
+    Ok(CheckReport {
+        effects: case.effects(),
+        mesh: mesh.source.display().to_string(),
+        patches,
+        quality,
+    })
+}
+
+/// Runs a case: solve, write fields and `summary.json`. Collective.
+pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<Summary, SimError> {
+    let rank = comm.rank();
+    let t0 = Instant::now();
+    let cpu0 = process_cpu_seconds();
+    let mut timers = Timers::default();
+
+    let mesh = {
+        let _t = timers.scope("mesh");
+        load_mesh(case, comm)?
+    };
+    let quality = Quality::of(&mesh);
+    crate::log0!(
+        rank,
+        "meniscus: {} cells on {} rank(s), max non-orthogonality {:.1} deg",
+        mesh.n_global,
+        mesh.size(),
+        quality.max_non_orthogonality
+    );
+
+    let p = case
+        .poisson
+        .as_ref()
+        .ok_or_else(|| SimError::Input("no effect".into()))?;
+    let prefix = match &opts.variant {
+        Some((name, _)) => format!("{name}_{}_", p.field),
+        None => format!("{}_", p.field),
+    };
+    configure_solver(
+        case,
+        &p.field,
+        &prefix,
+        opts.variant.as_ref().map(|v| v.1.as_str()),
+    )?;
+    let mut poisson = {
+        let _t = timers.scope("setup");
+        Poisson::new(&mesh, case, &prefix)?
+    };
+    if opts.progress {
+        crate::log0!(
+            rank,
+            "meniscus: solving {} ({} unknowns)",
+            p.field,
+            mesh.n_global
+        );
+    }
+    let report = poisson.solve(&mesh, &mut timers)?;
+
+    let out = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out_dir(&case.path));
+    let write_fields = opts.write_fields.unwrap_or(case.file.output.fields);
+    if rank == 0 {
+        std::fs::create_dir_all(&out).map_err(|source| SimError::Io {
+            path: out.display().to_string(),
+            source,
+        })?;
+    }
+    comm.barrier();
+    if write_fields {
+        let _t = timers.scope("output");
+        let mut writer = XdmfWriter::create(&mesh, &out, "fields")?;
+        let u_owned = poisson.u.values[..mesh.n_owned].to_vec();
+        let mut scalars: Vec<(&str, &[f64])> = vec![(p.field.as_str(), &u_owned)];
+        let exact = poisson.exact_field(&mesh);
+        let err: Option<Vec<f64>> = exact
+            .as_ref()
+            .map(|e| e.iter().zip(&u_owned).map(|(a, b)| b - a).collect());
+        if let (Some(e), Some(d)) = (&exact, &err) {
+            scalars.push(("exact", e));
+            scalars.push(("error", d));
+        }
+        writer.write(0.0, &scalars, &[])?;
+    }
+
+    let mut metrics = BTreeMap::new();
+    metrics.insert("ksp_iterations".to_string(), report.iterations as f64);
+    metrics.insert(
+        "ksp_iterations_total".to_string(),
+        report.iterations_total as f64,
+    );
+    metrics.insert("solves".to_string(), report.solves as f64);
+    metrics.insert("solve_s".to_string(), report.solve_s);
+    metrics.insert("first_solve_s".to_string(), report.first_solve_s);
+    metrics.insert(
+        "solve_s_per_unknown".to_string(),
+        report.first_solve_s / mesh.n_global as f64,
+    );
+    metrics.insert("residual_norm".to_string(), report.residual_norm);
+    metrics.insert(
+        "h".to_string(),
+        (quality.volume / mesh.n_global as f64).cbrt(),
+    );
+    if let Some(e) = report.l2_error {
+        metrics.insert("l2_error".to_string(), e);
+    }
+    if let Some(e) = report.linf_error {
+        metrics.insert("linf_error".to_string(), e);
+    }
+    let cpu_local = process_cpu_seconds() - cpu0;
+    let summary = Summary {
+        case: case.path.display().to_string(),
+        mesh: mesh.source.display().to_string(),
+        cells: mesh.n_global,
+        ranks: mesh.size(),
+        wall_s: t0.elapsed().as_secs_f64(),
+        cpu_s: mesh.sum(cpu_local),
+        effects: case.effects().iter().map(|s| s.to_string()).collect(),
+        metrics,
+        timings: timers.seconds(),
+        solvers: BTreeMap::from([(
+            p.field.clone(),
+            format!("{}+{}", report.ksp_type, report.pc_type),
+        )]),
+        quality: serde_json::to_value(&quality).ok(),
+    };
+    if rank == 0 {
+        summary.write(&out).map_err(|source| SimError::Io {
+            path: out.join("summary.json").display().to_string(),
+            source,
+        })?;
+    }
+    Ok(summary)
+}
