@@ -28,6 +28,9 @@ pub enum Command {
         /// Do not write XDMF/HDF5 fields.
         #[arg(long)]
         no_fields: bool,
+        /// Override a gmsh parameter of a .geo mesh, e.g. `--param N=64`.
+        #[arg(long = "param", value_name = "KEY=VALUE", value_parser = parse_param)]
+        params: Vec<(String, f64)>,
         /// PETSc options, after `--`.
         #[arg(last = true)]
         petsc: Vec<String>,
@@ -36,6 +39,9 @@ pub enum Command {
     Check {
         /// The case file (TOML).
         case: PathBuf,
+        /// Override a gmsh parameter of a .geo mesh, e.g. `--param N=64`.
+        #[arg(long = "param", value_name = "KEY=VALUE", value_parser = parse_param)]
+        params: Vec<(String, f64)>,
         /// PETSc options, after `--`.
         #[arg(last = true)]
         petsc: Vec<String>,
@@ -65,4 +71,16 @@ impl Command {
             | Command::Study { petsc, .. } => petsc,
         }
     }
+}
+
+/// Parses `KEY=VALUE` with a numeric value.
+fn parse_param(s: &str) -> Result<(String, f64), String> {
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}`: expected KEY=VALUE"))?;
+    let v: f64 = v
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}`: {v} is not a number"))?;
+    Ok((k.trim().to_string(), v))
 }

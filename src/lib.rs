@@ -11,6 +11,9 @@
 //! - [`simulation`], [`study`]: one run, and the accuracy-versus-cost ladder;
 //! - [`io`]: XDMF/HDF5 fields, `summary.json`, rank-0 log.
 #![warn(missing_docs)]
+// FV loops index several per-cell and per-face arrays by one id; iterator zips of four
+// slices read worse than the indexed form the equations are written in.
+#![allow(clippy::needless_range_loop)]
 
 pub mod case;
 pub mod discretisation;

@@ -12,6 +12,12 @@ use meniscus::linalg::Session;
 use meniscus::simulation::{self, RunOptions, SimError};
 use meniscus::{log0, study};
 
+fn with_params(case: Case, params: &[(String, f64)]) -> Case {
+    let mut p = case.mesh_parameters.clone();
+    p.extend(params.iter().cloned());
+    case.with_mesh(None, p)
+}
+
 fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
     let world = session.world();
     let rank = world.rank();
@@ -20,9 +26,10 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
             case,
             out,
             no_fields,
+            params,
             ..
         } => {
-            let case = Case::load(case)?;
+            let case = with_params(Case::load(case)?, params);
             let opts = RunOptions {
                 out: out.clone(),
                 write_fields: if *no_fields { Some(false) } else { None },
@@ -47,8 +54,8 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
             );
             log0!(rank, "meniscus: output in {}", out.display());
         }
-        Command::Check { case, .. } => {
-            let case = Case::load(case)?;
+        Command::Check { case, params, .. } => {
+            let case = with_params(Case::load(case)?, params);
             let report = simulation::check(&case, world)?;
             if rank == 0 {
                 let q = &report.quality;

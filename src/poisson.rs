@@ -37,6 +37,8 @@ pub struct PoissonReport {
     pub first_solve_s: f64,
     /// Wall time of all KSP solves [s].
     pub solve_s: f64,
+    /// Relative max-norm change of u made by the last corrector.
+    pub correction_change: f64,
     /// Final true residual norm of the last solve (PETSc's norm).
     pub residual_norm: f64,
     /// KSP type in use.
@@ -216,7 +218,9 @@ impl Poisson {
             ..Default::default()
         };
         let n_solves = 1 + self.problem.non_orthogonal_correctors;
+        let mut previous = vec![0.0; mesh.n_owned];
         for k in 0..n_solves {
+            previous.copy_from_slice(&self.u.values[..mesh.n_owned]);
             let mut rhs = self.matrix.source.clone();
             if k > 0 {
                 let _t = timers.scope("correction");
@@ -262,6 +266,19 @@ impl Poisson {
             }
             self.u.exchange(mesh);
             self.u.update_boundary(mesh);
+            if k > 0 {
+                // Deferred correction converged when a corrector no longer moves u.
+                let (mut change, mut scale) = (0.0f64, 0.0f64);
+                for (a, b) in self.u.values[..mesh.n_owned].iter().zip(&previous) {
+                    change = change.max((a - b).abs());
+                    scale = scale.max(a.abs());
+                }
+                let (change, scale) = (mesh.max(change), mesh.max(scale));
+                report.correction_change = change / scale.max(f64::MIN_POSITIVE);
+                if report.correction_change < self.problem.non_orthogonal_tolerance {
+                    break;
+                }
+            }
         }
         if let Some(exact) = &self.problem.exact {
             let (l2, linf) = self.errors(mesh, exact);

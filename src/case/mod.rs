@@ -102,9 +102,17 @@ pub struct PoissonSection {
     /// Gradient scheme for the non-orthogonal correction.
     #[serde(default)]
     pub gradient: GradientScheme,
-    /// Number of deferred non-orthogonal corrections after the first solve (0..=20).
+    /// Most deferred non-orthogonal corrections after the first solve (0..=50).
     #[serde(default = "default_correctors")]
     pub non_orthogonal_correctors: Spanned<i64>,
+    /// Stop correcting once a corrector changes u by less than this, relative to
+    /// max |u| (0 = always run all correctors).
+    #[serde(default = "default_correction_tolerance")]
+    pub non_orthogonal_tolerance: Spanned<f64>,
+}
+
+fn default_correction_tolerance() -> Spanned<f64> {
+    Spanned::new(0..0, 1e-6)
 }
 
 fn default_field() -> String {
@@ -263,8 +271,10 @@ pub struct PoissonProblem {
     pub exact: Option<Expr>,
     /// Gradient scheme.
     pub gradient: GradientScheme,
-    /// Deferred corrections.
+    /// Most deferred corrections.
     pub non_orthogonal_correctors: usize,
+    /// Relative change below which corrections stop.
+    pub non_orthogonal_tolerance: f64,
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
@@ -342,11 +352,19 @@ impl Case {
                     ));
                 }
                 let n = *p.non_orthogonal_correctors.get_ref();
-                if !(0..=20).contains(&n) {
+                if !(0..=50).contains(&n) {
                     return Err(invalid(
                         p.non_orthogonal_correctors.span(),
                         "poisson.non_orthogonal_correctors",
-                        format!("must be between 0 and 20 (got {n})"),
+                        format!("must be between 0 and 50 (got {n})"),
+                    ));
+                }
+                let tol = *p.non_orthogonal_tolerance.get_ref();
+                if !(0.0..1.0).contains(&tol) {
+                    return Err(invalid(
+                        p.non_orthogonal_tolerance.span(),
+                        "poisson.non_orthogonal_tolerance",
+                        format!("must be in [0, 1) (got {tol})"),
                     ));
                 }
                 let exact = match &p.exact_solution {
@@ -393,6 +411,7 @@ impl Case {
                     exact,
                     gradient: p.gradient,
                     non_orthogonal_correctors: n as usize,
+                    non_orthogonal_tolerance: tol,
                 })
             }
         };
@@ -593,7 +612,9 @@ value = "exact"
         ))
         .unwrap();
         let o = c.solver_options("u", "u_");
-        assert!(o.contains(&("-u_ksp_rtol".into(), Some("1e-9".into()))));
+        let rtol = o.iter().find(|(k, _)| k == "-u_ksp_rtol").unwrap();
+        let v: f64 = rtol.1.as_deref().unwrap().parse().unwrap();
+        assert_eq!(v, 1e-9);
         assert!(o.contains(&("-u_ksp_monitor".into(), None)));
     }
 }

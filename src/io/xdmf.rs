@@ -185,8 +185,14 @@ impl XdmfWriter {
         )?;
 
         let (points, topology) = local_mesh_streams(mesh);
-        let counts = all_gather_counts(&comm, &[points.len() / 3, topology.len()]);
+        let counts = all_gather_counts(&comm, &[points.len() / 3, topology.len(), mesh.n_owned]);
         let r = rank as usize;
+        // Topology streams in rank order are in global cell order only for this numbering.
+        debug_assert_eq!(
+            mesh.global_start,
+            counts[..r].iter().map(|c| c[2]).sum::<usize>()
+        );
+        debug_assert_eq!(mesh.n_global, counts.iter().map(|c| c[2]).sum::<usize>());
         let point_start: usize = counts[..r].iter().map(|c| c[0]).sum();
         let topo_start: usize = counts[..r].iter().map(|c| c[1]).sum();
         let n_points: usize = counts.iter().map(|c| c[0]).sum();

@@ -81,7 +81,7 @@ impl GlobalTopology {
             });
             let faces: Vec<(Vec3, Vec3)> = faces.collect();
             let (v, _) = cell_volume_centroid(faces.iter().copied());
-            if !(v > 0.0) {
+            if v.is_nan() || v <= 0.0 {
                 return Err(MeshError::InvertedCell {
                     file: file.clone(),
                     element_tag: cell.element_tag,

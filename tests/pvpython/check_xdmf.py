@@ -124,10 +124,14 @@ def main():
     found = {"file": path}
     try:
         reader = pvs.Xdmf3ReaderS(FileName=[path])
-        times = list(reader.TimestepValues) if reader.TimestepValues is not None else []
-        # A single time step comes back as a bare float.
-        if isinstance(times, float):
-            times = [times]
+        raw_times = reader.TimestepValues
+        # A single time step comes back as a bare float, none as None.
+        if raw_times is None:
+            times = []
+        elif isinstance(raw_times, (float, int)):
+            times = [float(raw_times)]
+        else:
+            times = list(raw_times)
         found["steps"] = len(times)
         found["times"] = [times[0], times[-1]] if times else []
         t = args.time if args.time is not None else (times[-1] if times else None)

@@ -1,0 +1,393 @@
+//! The command line end to end: MPI parity, ParaView read-back, PETSc options, exit
+//! codes and bad input (exit 2, a message naming the problem, nothing written).
+
+mod common;
+use common::*;
+
+use std::path::Path;
+
+const HEX: &str = "cases/poisson-mms/case.toml";
+const TET: &str = "cases/poisson-mms/tet.toml";
+
+/// 1 and 2 ranks: the same L2 error to 1e-8 relative, iterations within one.
+#[test]
+fn two_ranks_match_one_rank() {
+    for (case, n) in [(HEX, "16"), (TET, "8")] {
+        let param = format!("N={n}");
+        let d1 = tmpdir(&format!("np1-{n}"));
+        let d2 = tmpdir(&format!("np2-{n}"));
+        let s1 = run_ok(
+            &meniscus(&["run", case, "--param", &param, "--out", s(&d1)]),
+            &d1,
+        );
+        let s2 = run_ok(
+            &mpirun(2, &["run", case, "--param", &param, "--out", s(&d2)]),
+            &d2,
+        );
+        assert_eq!(s2["ranks"], 2);
+        assert_eq!(s1["cells"], s2["cells"]);
+        let (e1, e2) = (metric(&s1, "l2_error"), metric(&s2, "l2_error"));
+        assert!(
+            ((e1 - e2) / e1).abs() < 1e-8,
+            "{case}: l2 {e1} (1 rank) vs {e2} (2 ranks)"
+        );
+        let (i1, i2) = (metric(&s1, "ksp_iterations"), metric(&s2, "ksp_iterations"));
+        assert!((i1 - i2).abs() <= 1.0, "{case}: iterations {i1} vs {i2}");
+        // 2 ranks really split the mesh.
+        assert!(d2.join("fields.h5").is_file());
+    }
+}
+
+fn pvpython(xdmf: &Path, cells: u64, field: &str, min: f64, max: f64) {
+    let out = std::process::Command::new("pvpython")
+        .arg("--force-offscreen-rendering")
+        .arg(root().join("tests/pvpython/check_xdmf.py"))
+        .arg(xdmf)
+        .args(["--cells", &cells.to_string(), "--field", field])
+        .args(["--min", &min.to_string(), "--max", &max.to_string()])
+        .args(["--tol", "1e-9"])
+        .output()
+        .expect("cannot start pvpython (ci/setup.sh installs paraview + python3-paraview)");
+    assert!(
+        out.status.success(),
+        "ParaView could not read {}: {}{}",
+        xdmf.display(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// ParaView's own reader opens the XDMF written by 1 and 2 ranks: cell count and the
+/// range of the exact solution at cell centres (known in closed form on hex_box N = 8).
+#[test]
+fn paraview_reads_output() {
+    let lo = (std::f64::consts::PI / 16.0).sin().powi(3);
+    let hi = (7.0 * std::f64::consts::PI / 16.0).sin().powi(3);
+    for ranks in [1, 2] {
+        let d = tmpdir(&format!("pv{ranks}"));
+        let args = ["run", HEX, "--out", s(&d)];
+        let out = if ranks == 1 {
+            meniscus(&args)
+        } else {
+            mpirun(2, &args)
+        };
+        run_ok(&out, &d);
+        pvpython(&d.join("fields.xdmf"), 512, "exact", lo, hi);
+    }
+}
+
+/// Mixed mesh (tets, prisms, hexes, pyramids) through ParaView: the cell count only
+/// (checked against check's count) and the rank field.
+#[test]
+fn paraview_reads_mixed_mesh_on_two_ranks() {
+    let d = tmpdir("pv-mixed");
+    let s2 = run_ok(
+        &mpirun(
+            2,
+            &[
+                "run",
+                "cases/poisson-mms/mixed.toml",
+                "--param",
+                "N=4",
+                "--out",
+                s(&d),
+            ],
+        ),
+        &d,
+    );
+    pvpython(
+        &d.join("fields.xdmf"),
+        s2["cells"].as_u64().unwrap(),
+        "rank",
+        0.0,
+        1.0,
+    );
+}
+
+/// PETSc options pass through: unprefixed ones reach every solver, prefixed ones win.
+#[test]
+fn petsc_options_pass_through() {
+    let d = tmpdir("opts");
+    let s1 = run_ok(
+        &meniscus(&[
+            "run",
+            HEX,
+            "--no-fields",
+            "--out",
+            s(&d),
+            "--",
+            "-pc_type",
+            "jacobi",
+        ]),
+        &d,
+    );
+    assert_eq!(s1["solvers"]["u"], "cg+jacobi");
+    let s2 = run_ok(
+        &meniscus(&[
+            "run",
+            HEX,
+            "--no-fields",
+            "--out",
+            s(&d),
+            "--",
+            "-pc_type",
+            "jacobi",
+            "-u_ksp_type",
+            "gmres",
+            "-u_pc_type",
+            "gamg",
+        ]),
+        &d,
+    );
+    assert_eq!(s2["solvers"]["u"], "gmres+gamg");
+    assert!(!d.join("fields.h5").exists(), "--no-fields wrote fields");
+}
+
+/// A solver that cannot converge is a solver failure: exit 1, with PETSc's reason.
+/// (On the uniform hex mesh the manufactured source is an eigenvector of the discrete
+/// operator and CG converges in one iteration, so this uses tetrahedra.)
+#[test]
+fn solver_failure_exits_1() {
+    let d = tmpdir("diverge");
+    let out = meniscus(&[
+        "run",
+        TET,
+        "--out",
+        s(&d),
+        "--",
+        "-u_ksp_max_it",
+        "1",
+        "-u_pc_type",
+        "none",
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(stderr(&out).contains("DIVERGED_ITS"), "{}", stderr(&out));
+}
+
+/// `check` prints the mesh size, quality and every patch's condition.
+#[test]
+fn check_prints_mesh_and_quality() {
+    let out = meniscus(&["check", "cases/poisson-mms/distorted.toml"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("cells:     512"), "{text}");
+    assert!(text.contains("non-orthogonality max"), "{text}");
+    for p in ["xmin", "xmax", "ymin", "ymax", "zmin", "zmax"] {
+        assert!(text.contains(p), "{text}");
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Bad input: exit 2, a message naming the problem, and no output folder.
+
+fn write_case(dir: &Path, mesh: &str, body: &str) -> String {
+    let path = dir.join("case.toml");
+    std::fs::write(&path, format!("[mesh]\nfile = \"{mesh}\"\n{body}")).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
+const BODY: &str = r#"
+[poisson]
+diffusivity = 1.0
+exact_solution = "x*y"
+[boundary."*"]
+type = "fixed_value"
+value = "exact"
+"#;
+
+fn expect_input_error(name: &str, mesh: &str, body: &str, needles: &[&str]) {
+    let dir = tmpdir(name);
+    let case = write_case(&dir, mesh, body);
+    let out_dir = dir.join("out");
+    let out = meniscus(&["run", &case, "--out", s(&out_dir)]);
+    let err = stderr(&out);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{name}: exit {:?}: {err}",
+        out.status
+    );
+    for n in needles {
+        assert!(err.contains(n), "{name}: message lacks `{n}`: {err}");
+    }
+    assert!(
+        !out_dir.exists(),
+        "{name}: output folder written despite bad input"
+    );
+}
+
+fn hex4() -> String {
+    root().join("meshes/hex_box_4.msh").display().to_string()
+}
+
+#[test]
+fn bad_input_missing_mesh_file() {
+    expect_input_error(
+        "nomesh",
+        "nothere.msh",
+        BODY,
+        &["mesh.file", "nothere.msh", "does not exist"],
+    );
+}
+
+fn gmsh(dir: &Path, args: &[&str], out: &str) -> String {
+    let path = dir.join(out);
+    let st = std::process::Command::new("gmsh")
+        .args(args)
+        .arg("-o")
+        .arg(&path)
+        .args(["-v", "1"])
+        .status()
+        .expect("gmsh");
+    assert!(st.success());
+    path.display().to_string()
+}
+
+#[test]
+fn bad_input_msh_version_2() {
+    let dir = tmpdir("msh2-src");
+    let geo = root().join("meshes/hex_box.geo");
+    let m = gmsh(
+        &dir,
+        &["-3", s(&geo), "-setnumber", "N", "2", "-format", "msh22"],
+        "v2.msh",
+    );
+    expect_input_error("msh2", &m, BODY, &["v2.msh", "2.2", "msh41"]);
+}
+
+#[test]
+fn bad_input_second_order_elements() {
+    let dir = tmpdir("order2-src");
+    let geo = root().join("meshes/tet_box.geo");
+    let m = gmsh(
+        &dir,
+        &[
+            "-3",
+            s(&geo),
+            "-setnumber",
+            "N",
+            "2",
+            "-order",
+            "2",
+            "-format",
+            "msh41",
+        ],
+        "o2.msh",
+    );
+    expect_input_error(
+        "order2",
+        &m,
+        BODY,
+        &["o2.msh", "10-node tetrahedron", "first-order"],
+    );
+}
+
+#[test]
+fn bad_input_boundary_face_without_group() {
+    let geo = root()
+        .join("tests/data/unpatched_box.geo")
+        .display()
+        .to_string();
+    expect_input_error("unpatched", &geo, BODY, &["belongs to no physical group"]);
+}
+
+#[test]
+fn bad_input_inverted_cell() {
+    // Mirror the first hexahedron of hex_box_4.msh (bottom and top node quads swapped):
+    // same faces, negative volume.
+    let text = std::fs::read_to_string(hex4()).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let start = lines.iter().position(|l| l == "$Elements").unwrap();
+    let mut done = false;
+    let mut i = start + 2;
+    while !done {
+        let head: Vec<&str> = lines[i].split_whitespace().collect();
+        let (etype, count) = (head[2], head[3].parse::<usize>().unwrap());
+        if etype == "5" {
+            let mut v: Vec<String> = lines[i + 1]
+                .split_whitespace()
+                .map(str::to_string)
+                .collect();
+            for k in 1..5 {
+                v.swap(k, k + 4);
+            }
+            lines[i + 1] = v.join(" ");
+            done = true;
+        }
+        i += count + 1;
+    }
+    let dir = tmpdir("inverted-src");
+    let m = dir.join("inverted.msh");
+    std::fs::write(&m, lines.join("\n") + "\n").unwrap();
+    expect_input_error("inverted", s(&m), BODY, &["inverted cell", "element"]);
+}
+
+#[test]
+fn bad_input_unknown_case_key() {
+    let body = BODY.replace("diffusivity = 1.0", "diffusivity = 1.0\nviscosity = 3");
+    expect_input_error(
+        "unknownkey",
+        &hex4(),
+        &body,
+        &["unknown field", "viscosity", "line 6"],
+    );
+}
+
+#[test]
+fn bad_input_negative_value() {
+    let body = BODY.replace("1.0", "-2.0");
+    expect_input_error(
+        "negative",
+        &hex4(),
+        &body,
+        &["poisson.diffusivity", "must be > 0", ":5:"],
+    );
+}
+
+#[test]
+fn bad_input_missing_required_value() {
+    let body = BODY.replace("diffusivity = 1.0\n", "");
+    expect_input_error("missing", &hex4(), &body, &["missing field", "diffusivity"]);
+}
+
+#[test]
+fn bad_input_patch_without_condition() {
+    let body = BODY.replace("[boundary.\"*\"]", "[boundary.xmin]");
+    expect_input_error(
+        "nobc",
+        &hex4(),
+        &body,
+        &["patch `xmax`", "no boundary condition"],
+    );
+}
+
+#[test]
+fn bad_input_condition_on_unknown_patch() {
+    let body = format!("{BODY}\n[boundary.inlet]\ntype = \"zero_gradient\"\n");
+    expect_input_error(
+        "unknownpatch",
+        &hex4(),
+        &body,
+        &["boundary.inlet", "no patch `inlet`"],
+    );
+}
+
+#[test]
+fn bad_input_unknown_variable_in_expression() {
+    let body = BODY.replace("x*y", "x*q");
+    expect_input_error(
+        "badexpr",
+        &hex4(),
+        &body,
+        &["poisson.exact_solution", "unknown variable `q`"],
+    );
+}
+
+#[test]
+fn bad_command_line_exits_2() {
+    let out = meniscus(&["run"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = meniscus(&["study", HEX, "--levels", "9"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("only 4 levels"), "{}", stderr(&out));
+}

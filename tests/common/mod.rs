@@ -1,0 +1,83 @@
+//! Helpers shared by the CLI-level test binaries: run `meniscus` (plain or under
+//! `mpirun`), read its JSON output, make temporary folders.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A fresh, empty temporary folder for one test.
+pub fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("meniscus-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn env(cmd: &mut Command) -> &mut Command {
+    cmd.env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env("OMP_NUM_THREADS", "1")
+        .current_dir(root())
+}
+
+/// Runs `meniscus ARGS` as a plain process (one rank).
+pub fn meniscus(args: &[&str]) -> Output {
+    let out = env(&mut Command::new(env!("CARGO_BIN_EXE_meniscus")))
+        .args(args)
+        .output()
+        .expect("cannot start meniscus");
+    echo(&out);
+    out
+}
+
+/// Runs `mpirun -n N meniscus ARGS`.
+pub fn mpirun(n: usize, args: &[&str]) -> Output {
+    let out = env(&mut Command::new("mpirun"))
+        .args(["-n", &n.to_string(), "--oversubscribe"])
+        .arg(env!("CARGO_BIN_EXE_meniscus"))
+        .args(args)
+        .output()
+        .expect("cannot start mpirun (ci/setup.sh installs openmpi-bin)");
+    echo(&out);
+    out
+}
+
+fn echo(out: &Output) {
+    eprintln!("--- stdout\n{}", String::from_utf8_lossy(&out.stdout));
+    eprintln!("--- stderr\n{}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// Standard error as text.
+pub fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// Reads a JSON file.
+pub fn json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+/// A metric of a `summary.json`.
+pub fn metric(summary: &serde_json::Value, name: &str) -> f64 {
+    summary["metrics"][name]
+        .as_f64()
+        .unwrap_or_else(|| panic!("metric {name} missing in {summary}"))
+}
+
+/// Asserts success and returns the run's `summary.json`.
+pub fn run_ok(out: &Output, dir: &Path) -> serde_json::Value {
+    assert!(out.status.success(), "meniscus failed: {}", stderr(out));
+    json(&dir.join("summary.json"))
+}
+
+/// Path as &str.
+pub fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
