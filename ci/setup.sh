@@ -11,7 +11,7 @@ pkgs=(
   pkg-config
   gmsh                    # meshes/*.geo -> .msh
   paraview python3-paraview  # pvpython: the output test reads our XDMF with ParaView
-  python3-matplotlib      # study plots (PNG)
+  fonts-dejavu-core       # the font of study.png labels
 )
 
 missing=()

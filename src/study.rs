@@ -295,8 +295,32 @@ pub fn plot(study: &Study, path: &Path) -> Result<(), String> {
             .configure_mesh()
             .x_desc(xname)
             .y_desc("error")
+            .x_labels(6)
+            .y_labels(6)
+            .x_label_formatter(&|v| format!("{v:.1e}"))
+            .y_label_formatter(&|v| format!("{v:.1e}"))
+            .light_line_style(WHITE)
             .draw()
             .map_err(|e| e.to_string())?;
+        if xname == "cells" {
+            // Second-order guide, error ~ h^2 ~ cells^(-2/3), through the finest level.
+            if let (Some(last), Some(m)) = (study.levels.last(), metrics.first()) {
+                if let Some(e) = last.metrics.get(*m) {
+                    let x1 = last.cells as f64;
+                    let guide: Vec<(f64, f64)> = [xmin, x1]
+                        .iter()
+                        .map(|&x| (x, e * (x / x1).powf(-2.0 / 3.0)))
+                        .collect();
+                    chart
+                        .draw_series(LineSeries::new(guide, BLACK.mix(0.5)))
+                        .map_err(|e| e.to_string())?
+                        .label("2nd order")
+                        .legend(|(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5))
+                        });
+                }
+            }
+        }
         for (m, color) in metrics.iter().zip(colors.iter().cycle()) {
             let pts: Vec<(f64, f64)> = xs
                 .iter()
