@@ -707,17 +707,7 @@ mod tests {
         path
     }
 
-    fn area_vector(x: &[Vec3]) -> Vec3 {
-        let mut s = Vec3::zeros();
-        for k in 0..x.len() {
-            s += x[k].cross(&x[(k + 1) % x.len()]);
-        }
-        0.5 * s
-    }
-
-    fn centroid(x: &[Vec3]) -> Vec3 {
-        x.iter().sum::<Vec3>() / x.len() as f64
-    }
+    use crate::mesh::raw::tests::{area_vector, centroid};
 
     fn kind_counts(mesh: &RawMesh) -> [usize; 4] {
         CellKind::ALL.map(|k| mesh.count_cells(k))

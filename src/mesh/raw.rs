@@ -163,7 +163,7 @@ impl RawMesh {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use std::collections::{HashMap, HashSet};
 
@@ -200,8 +200,8 @@ mod tests {
         }
     }
 
-    /// Newell area vector of a polygon.
-    fn area_vector(x: &[Vec3]) -> Vec3 {
+    /// Newell area vector of a polygon (independent of `geometry`, for checking it).
+    pub(crate) fn area_vector(x: &[Vec3]) -> Vec3 {
         let mut s = Vec3::zeros();
         for k in 0..x.len() {
             s += x[k].cross(&x[(k + 1) % x.len()]);
@@ -209,7 +209,8 @@ mod tests {
         0.5 * s
     }
 
-    fn centroid(x: &[Vec3]) -> Vec3 {
+    /// Vertex average.
+    pub(crate) fn centroid(x: &[Vec3]) -> Vec3 {
         x.iter().sum::<Vec3>() / x.len() as f64
     }
 
