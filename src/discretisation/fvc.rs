@@ -64,14 +64,7 @@ impl LeastSquares {
     /// degenerate (all neighbours in one plane).
     pub fn new(mesh: &Mesh) -> Result<LeastSquares, String> {
         let mut gram = vec![Matrix3::<f64>::zeros(); mesh.n_owned];
-        let d_of = |f: usize| -> Vec3 {
-            let p = mesh.cell_centre[mesh.owner[f]];
-            if f < mesh.n_internal {
-                mesh.cell_centre[mesh.neighbour[f]] - p
-            } else {
-                mesh.face_centre[f] - p
-            }
-        };
+        let d_of = |f: usize| -> Vec3 { mesh.delta[f] };
         for f in 0..mesh.n_faces() {
             let d = d_of(f);
             let dd = d * d.transpose() / d.norm_squared();

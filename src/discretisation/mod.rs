@@ -34,12 +34,7 @@ impl FaceGeometry {
         let mut correction = Vec::with_capacity(n);
         for f in 0..n {
             let s = mesh.face_area[f];
-            let p = mesh.cell_centre[mesh.owner[f]];
-            let d = if f < mesh.n_internal {
-                mesh.cell_centre[mesh.neighbour[f]] - p
-            } else {
-                mesh.face_centre[f] - p
-            };
+            let d = mesh.delta[f];
             // Guard against d nearly in the face plane (as OpenFOAM: 5% of |d||S|).
             let ds = d.dot(&s).max(0.05 * d.norm() * s.norm());
             let a = s.norm_squared() / ds;

@@ -164,6 +164,11 @@ pub struct Mesh {
     pub face_area: Vec<Vec3>,
     /// Face centroids [m].
     pub face_centre: Vec<Vec3>,
+    /// Owner-to-neighbour vector $\mathbf d$ of every face: $\mathbf C_N - \mathbf C_P$ on
+    /// interior faces (with the periodic translation where the pair is periodic),
+    /// $\mathbf c_f - \mathbf C_P$ on boundary faces [m]. Operators use it, never the
+    /// difference of cell centres, so periodic faces need no special case.
+    pub delta: Vec<Vec3>,
     /// Linear interpolation weight of the owner on each interior face:
     /// $w = \mathbf S\cdot(\mathbf C_N - \mathbf c_f) / \mathbf S\cdot(\mathbf C_N - \mathbf C_P)$.
     pub weight: Vec<f64>,
@@ -454,10 +459,20 @@ impl Mesh {
             }
         }
 
+        let delta: Vec<Vec3> = (0..owner.len())
+            .map(|f| {
+                if f < n_internal {
+                    cell_centre[neighbour[f]] - cell_centre[owner[f]]
+                } else {
+                    face_centre[f] - cell_centre[owner[f]]
+                }
+            })
+            .collect();
         let weight = (0..n_internal)
             .map(|f| {
                 let s = face_area[f];
-                let (p, n) = (cell_centre[owner[f]], cell_centre[neighbour[f]]);
+                let p = cell_centre[owner[f]];
+                let n = p + delta[f];
                 let dn = s.dot(&(n - face_centre[f])).abs();
                 let dp = s.dot(&(face_centre[f] - p)).abs();
                 if dn + dp > 0.0 {
@@ -502,6 +517,7 @@ impl Mesh {
             patches,
             face_area,
             face_centre,
+            delta,
             weight,
             cell_volume,
             cell_centre,

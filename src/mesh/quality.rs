@@ -47,11 +47,7 @@ impl Quality {
         for f in 0..mesh.n_faces() {
             let s = mesh.face_area[f];
             let p = mesh.cell_centre[mesh.owner[f]];
-            let (d, is_interior) = if f < mesh.n_internal {
-                (mesh.cell_centre[mesh.neighbour[f]] - p, true)
-            } else {
-                (mesh.face_centre[f] - p, false)
-            };
+            let (d, is_interior) = (mesh.delta[f], f < mesh.n_internal);
             let cos = (d.dot(&s) / (d.norm() * s.norm())).clamp(-1.0, 1.0);
             let angle = cos.acos().to_degrees();
             max_no = max_no.max(angle);
