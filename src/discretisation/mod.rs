@@ -9,6 +9,7 @@
 //! $\frac{|\mathbf S_f|^2}{\mathbf d\cdot\mathbf S_f}(\phi_N - \phi_P)$ and the explicit
 //! non-orthogonal correction $\mathbf T_f\cdot(\nabla\phi)_f$ (Jasak 1996, §3.3.1.3).
 
+pub mod convection;
 pub mod fv_matrix;
 pub mod fvc;
 pub mod fvm;

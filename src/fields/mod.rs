@@ -97,3 +97,41 @@ pub fn flatten(v: &[Vec3]) -> &[f64] {
 pub fn flatten_mut(v: &mut [Vec3]) -> &mut [f64] {
     bytemuck::cast_slice_mut(v)
 }
+
+/// A vector cell field (velocity), stored as one [`Vec3`] per cell and boundary face.
+#[derive(Debug, Clone)]
+pub struct VectorField {
+    /// Field name.
+    pub name: String,
+    /// Cell values, owned then ghost.
+    pub values: Vec<Vec3>,
+    /// Boundary face values, indexed by `f - mesh.n_internal`.
+    pub boundary: Vec<Vec3>,
+}
+
+impl VectorField {
+    /// A zero field on `mesh`.
+    pub fn new(name: &str, mesh: &Mesh) -> VectorField {
+        VectorField {
+            name: name.to_string(),
+            values: vec![Vec3::zeros(); mesh.n_local()],
+            boundary: vec![Vec3::zeros(); mesh.n_faces() - mesh.n_internal],
+        }
+    }
+
+    /// Refreshes ghost values from their owners.
+    pub fn exchange(&mut self, mesh: &Mesh) {
+        mesh.exchange(flatten_mut(&mut self.values), 3);
+    }
+
+    /// Component `k` of the cell values as a scalar field with the given conditions
+    /// and the matching boundary values.
+    pub fn component(&self, k: usize, bcs: Vec<BoundaryCondition>) -> ScalarField {
+        ScalarField {
+            name: format!("{}{}", self.name, ["x", "y", "z"][k]),
+            values: self.values.iter().map(|v| v[k]).collect(),
+            boundary: self.boundary.iter().map(|v| v[k]).collect(),
+            bcs,
+        }
+    }
+}
