@@ -8,6 +8,8 @@
 //! - [`linalg`]: the safe layer over `petsc-sys`;
 //! - [`case`]: the TOML case schema and its validation;
 //! - [`poisson`]: the scalar diffusion problem (verification of the operators);
+//! - [`flow`]: incompressible Navier–Stokes (PIMPLE) and its boundary conditions;
+//! - [`step`]: the time step, the one place that orders the stages;
 //! - [`simulation`], [`study`]: one run, and the accuracy-versus-cost ladder;
 //! - [`io`]: XDMF/HDF5 fields, `summary.json`, rank-0 log.
 #![warn(missing_docs)]
@@ -19,10 +21,13 @@ pub mod case;
 pub mod discretisation;
 pub mod expr;
 pub mod fields;
+pub mod flow;
 pub mod io;
 pub mod linalg;
 pub mod mesh;
 pub mod poisson;
+pub mod probe;
 pub mod simulation;
+pub mod step;
 pub mod study;
 pub mod timers;

@@ -132,6 +132,13 @@ pub fn boundary_conditions(
                 )
             }
             BoundaryKind::ZeroGradient => BoundaryCondition::ZeroGradient,
+            other => {
+                // Case validation rejects flow kinds in a Poisson case; kept as an error.
+                return Err(SimError::Input(format!(
+                    "boundary.{}: {other:?} is not a condition of a scalar field",
+                    patch.name
+                )));
+            }
         };
         bcs.push(cond);
     }

@@ -284,6 +284,9 @@ pub fn check(case: &Case, comm: &SimpleCommunicator) -> Result<CheckReport, SimE
 
 /// Runs a case: solve, write fields and `summary.json`. Collective.
 pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<Summary, SimError> {
+    if case.flow.is_some() {
+        return run_flow(case, comm, opts);
+    }
     let rank = comm.rank();
     // Meshing a .geo is not part of the run's cost (it is cached across runs).
     let msh = mesh_file(case, comm)?;
@@ -412,4 +415,304 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         })?;
     }
     Ok(summary)
+}
+
+fn create_out(out: &Path, comm: &SimpleCommunicator) -> Result<(), SimError> {
+    if comm.rank() == 0 {
+        std::fs::create_dir_all(out).map_err(|source| SimError::Io {
+            path: out.display().to_string(),
+            source,
+        })?;
+    }
+    comm.barrier();
+    Ok(())
+}
+
+/// A transient flow run: time loop, periodic output, diagnostics, `summary.json`.
+/// On a non-finite field or a failed solve, the last good state (the start of the
+/// failed step) is written as a final output level before the error is returned.
+fn run_flow(
+    case: &Case,
+    comm: &SimpleCommunicator,
+    opts: &RunOptions,
+) -> Result<Summary, SimError> {
+    let rank = comm.rank();
+    let settings = case
+        .flow
+        .clone()
+        .ok_or_else(|| SimError::Input("no [flow] section".into()))?;
+    let msh = mesh_file(case, comm)?;
+    let t0 = Instant::now();
+    let cpu0 = process_cpu_seconds();
+    let mut timers = Timers::default();
+    let mesh = {
+        let _t = timers.scope("mesh");
+        load_distributed(case, &msh, comm)?
+    };
+    let quality = Quality::of(&mesh);
+    configure_flow_solvers(case)?;
+    let mut flow = {
+        let _t = timers.scope("setup");
+        crate::flow::Flow::new(&mesh, case)?
+    };
+    crate::log0!(
+        rank,
+        "meniscus: flow on {} cells, {} rank(s); max non-orthogonality {:.1} deg",
+        mesh.n_global,
+        mesh.size(),
+        quality.max_non_orthogonality
+    );
+
+    let out = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out_dir(&case.path));
+    let write_fields = opts.write_fields.unwrap_or(case.file.output.fields);
+    create_out(&out, comm)?;
+    let mut writer = if write_fields {
+        Some(XdmfWriter::create(&mesh, &out, "fields")?)
+    } else {
+        None
+    };
+    let write = |writer: &mut Option<XdmfWriter>,
+                 flow: &crate::flow::Flow,
+                 t: f64|
+     -> Result<(), SimError> {
+        if let Some(w) = writer.as_mut() {
+            let u = flow.u.values[..mesh.n_owned].to_vec();
+            let p = flow.p.values[..mesh.n_owned].to_vec();
+            w.write(t, &[("p", &p)], &[("U", &u)])?;
+        }
+        Ok(())
+    };
+    write(&mut writer, &flow, 0.0)?;
+
+    let mut t = 0.0;
+    let mut dt = settings.dt;
+    let mut next_write = settings
+        .write_interval
+        .unwrap_or(settings.end_time)
+        .min(settings.end_time);
+    let (mut max_co, mut max_cont) = (0.0f64, 0.0f64);
+    let (mut u_its, mut p_its, mut p_solves) = (0i64, 0i64, 0usize);
+    let (mut p_solve_s, mut u_solve_s) = (0.0, 0.0);
+    let loop_start = Instant::now();
+    let mut last_log = Instant::now();
+    let mut last_good = (
+        flow.u.values.clone(),
+        flow.p.values.clone(),
+        flow.phi.clone(),
+    );
+    while t < settings.end_time * (1.0 - 1e-12) {
+        let until = next_write - t;
+        let (step_dt, why) = crate::step::choose_dt(&flow, &mesh, &settings, dt, until);
+        let report = match crate::step::advance(&mut flow, &mesh, step_dt, &mut timers) {
+            Ok(r) => r,
+            Err(e) => {
+                // Keep the last good state on disk, then report.
+                flow.u.values = last_good.0;
+                flow.p.values = last_good.1;
+                flow.phi = last_good.2;
+                let _ = write(&mut writer, &flow, t + 0.5 * step_dt);
+                crate::log0!(
+                    rank,
+                    "meniscus: step {} failed at t = {t:.6e}; last good fields written to {}",
+                    flow.steps() + 1,
+                    out.display()
+                );
+                return Err(e);
+            }
+        };
+        t += step_dt;
+        // A step shortened to land on an output time does not shrink the next one.
+        if settings.max_courant.is_some() && why != crate::step::DtReason::Output {
+            dt = step_dt;
+        }
+        max_co = max_co.max(report.courant);
+        max_cont = max_cont.max(report.continuity);
+        u_its += report.u_iterations as i64;
+        p_its += report.p_iterations as i64;
+        p_solves += report.p_solves;
+        p_solve_s += report.p_solve_s;
+        u_solve_s += report.u_solve_s;
+        if opts.progress
+            && (last_log.elapsed().as_secs_f64() > 2.0 || t >= settings.end_time * (1.0 - 1e-12))
+        {
+            crate::log0!(
+                rank,
+                "step {:>6}  t = {t:.5e}  dt = {step_dt:.3e} ({})  Co = {:.3}  continuity = {:.2e}  its U {} p {}",
+                flow.steps(),
+                why.name(),
+                report.courant,
+                report.continuity,
+                report.u_iterations,
+                report.p_iterations
+            );
+            last_log = Instant::now();
+        }
+        if t >= next_write * (1.0 - 1e-12) {
+            let _t = timers.scope("output");
+            write(&mut writer, &flow, t)?;
+            next_write = (next_write + settings.write_interval.unwrap_or(settings.end_time))
+                .min(settings.end_time);
+        }
+        last_good.0.clone_from(&flow.u.values);
+        last_good.1.clone_from(&flow.p.values);
+        last_good.2.clone_from(&flow.phi);
+    }
+    let loop_s = loop_start.elapsed().as_secs_f64();
+    let steps = flow.steps();
+
+    let mut metrics = BTreeMap::new();
+    metrics.insert("steps".to_string(), steps as f64);
+    metrics.insert("end_time".to_string(), t);
+    metrics.insert("loop_s".to_string(), loop_s);
+    metrics.insert(
+        "cell_steps_per_s".to_string(),
+        mesh.n_global as f64 * steps as f64 / loop_s.max(1e-12),
+    );
+    metrics.insert("max_courant".to_string(), max_co);
+    metrics.insert("max_continuity_error".to_string(), max_cont);
+    metrics.insert("kinetic_energy".to_string(), flow.kinetic_energy(&mesh));
+    metrics.insert(
+        "u_iterations_per_step".to_string(),
+        u_its as f64 / steps.max(1) as f64,
+    );
+    metrics.insert(
+        "p_iterations_per_solve".to_string(),
+        p_its as f64 / p_solves.max(1) as f64,
+    );
+    metrics.insert("p_solve_s".to_string(), p_solve_s);
+    metrics.insert("u_solve_s".to_string(), u_solve_s);
+    metrics.insert(
+        "h".to_string(),
+        (quality.volume / mesh.n_global as f64).cbrt(),
+    );
+    if let Some(e) = flow.velocity_error(&mesh, t) {
+        metrics.insert("velocity_l2_error".to_string(), e);
+    }
+    compare_with_references(case, &mesh, &flow, &mut metrics)?;
+    let cpu_local = process_cpu_seconds() - cpu0;
+    let summary = Summary {
+        case: case.path.display().to_string(),
+        mesh: mesh.source.display().to_string(),
+        cells: mesh.n_global,
+        ranks: mesh.size(),
+        wall_s: t0.elapsed().as_secs_f64(),
+        cpu_s: mesh.sum(cpu_local),
+        effects: case.effects().iter().map(|s| s.to_string()).collect(),
+        metrics,
+        timings: timers.seconds(),
+        solvers: BTreeMap::from([
+            ("U".to_string(), solver_name("U_")),
+            ("p".to_string(), solver_name("p_")),
+        ]),
+        quality: serde_json::to_value(&quality).ok(),
+    };
+    drop(writer);
+    if rank == 0 {
+        summary.write(&out).map_err(|source| SimError::Io {
+            path: out.join("summary.json").display().to_string(),
+            source,
+        })?;
+    }
+    Ok(summary)
+}
+
+fn solver_name(prefix: &str) -> String {
+    let ksp = linalg::options_get_string(&format!("-{prefix}ksp_type")).unwrap_or_default();
+    let pc = linalg::options_get_string(&format!("-{prefix}pc_type")).unwrap_or_default();
+    format!("{ksp}+{pc}")
+}
+
+/// PETSc options of the flow solvers: momentum `U_` (BiCGStab + block Jacobi/ILU),
+/// pressure `p_` (CG + BoomerAMG, true-residual norm so that the continuity error is
+/// what the tolerance bounds).
+fn configure_flow_solvers(case: &Case) -> Result<(), SimError> {
+    let set_if_absent = |name: &str, value: &str| -> Result<(), LinalgError> {
+        if !linalg::options_has(name) {
+            linalg::options_insert(&[(name.to_string(), Some(value.to_string()))])?;
+        }
+        Ok(())
+    };
+    for (field, prefix) in [("U", "U_"), ("p", "p_")] {
+        for (k, val) in linalg::options_all()? {
+            let bare = k.trim_start_matches('-');
+            if ["ksp_", "pc_", "mat_", "mg_"]
+                .iter()
+                .any(|p| bare.starts_with(p))
+            {
+                let name = format!("-{prefix}{bare}");
+                if !linalg::options_has(&name) {
+                    linalg::options_insert(&[(name, val)])?;
+                }
+            }
+        }
+        for (k, val) in case.solver_options(field, prefix) {
+            if !linalg::options_has(&k) {
+                linalg::options_insert(&[(k, val)])?;
+            }
+        }
+    }
+    set_if_absent("-U_ksp_type", "bcgs")?;
+    set_if_absent("-U_pc_type", "bjacobi")?;
+    set_if_absent("-U_ksp_rtol", "1e-8")?;
+    set_if_absent("-p_ksp_norm_type", "unpreconditioned")?;
+    set_if_absent("-p_ksp_rtol", "1e-12")?;
+    for (k, val) in linalg::default_poisson_options("p_") {
+        if !linalg::options_has(&k) {
+            linalg::options_insert(&[(k, val)])?;
+        }
+    }
+    Ok(())
+}
+
+/// Reads and distributes the mesh with the case's periodic pairs.
+fn load_distributed(case: &Case, msh: &Path, comm: &SimpleCommunicator) -> Result<Mesh, SimError> {
+    if case.file.mesh.periodic.is_empty() {
+        return Ok(Mesh::read(msh, comm)?);
+    }
+    Err(SimError::Input(format!(
+        "{}: mesh.periodic: periodic patch pairs are not available yet",
+        case.path.display()
+    )))
+}
+
+/// Evaluates the case's `[[compare]]` sections against the final fields.
+fn compare_with_references(
+    case: &Case,
+    mesh: &Mesh,
+    flow: &crate::flow::Flow,
+    metrics: &mut BTreeMap<String, f64>,
+) -> Result<(), SimError> {
+    let dir = case.path.parent().unwrap_or(Path::new("."));
+    let lsq = crate::discretisation::fvc::LeastSquares::new(mesh).map_err(SimError::Input)?;
+    for c in &case.file.compare {
+        let data = crate::probe::read_columns(&dir.join(&c.file), &c.position, &c.value)
+            .map_err(SimError::Input)?;
+        let field = if c.field == "p" {
+            flow.p.clone()
+        } else {
+            flow.u.component(
+                c.component,
+                vec![crate::fields::BoundaryCondition::ZeroGradient; mesh.patches.len()],
+            )
+        };
+        let grad = lsq.grad(mesh, &field);
+        let (mut max, mut sum2) = (0.0f64, 0.0);
+        for (s, reference) in &data {
+            let mut x = Vec3::from(c.at);
+            x[c.along] = *s;
+            let v = crate::probe::sample(mesh, &field, &grad, &x);
+            let e = (v - reference).abs() / c.scale;
+            max = max.max(e);
+            sum2 += e * e;
+        }
+        metrics.insert(format!("{}_max_error", c.name), max);
+        metrics.insert(
+            format!("{}_rms_error", c.name),
+            (sum2 / data.len().max(1) as f64).sqrt(),
+        );
+    }
+    Ok(())
 }

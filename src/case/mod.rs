@@ -72,6 +72,9 @@ pub struct MeshSection {
     /// Numbers passed to gmsh with `-setnumber` when meshing a `.geo` file.
     #[serde(default)]
     pub parameters: BTreeMap<String, f64>,
+    /// Periodic patch pairs, e.g. `[["xmin", "xmax"]]`.
+    #[serde(default)]
+    pub periodic: Vec<[String; 2]>,
 }
 
 /// Gradient scheme used by explicit corrections.
@@ -143,6 +146,30 @@ pub enum BoundaryKind {
     FixedGradient,
     /// Homogeneous Neumann.
     ZeroGradient,
+    /// Flow: no-slip wall (u = 0, zero pressure gradient).
+    Wall,
+    /// Flow: wall moving tangentially (`velocity` required).
+    MovingWall,
+    /// Flow: free-slip wall (zero normal velocity, zero shear).
+    Slip,
+    /// Flow: prescribed velocity (`velocity` required).
+    Inlet,
+    /// Flow: prescribed pressure (`pressure`, default 0), zero-gradient velocity.
+    Outlet,
+}
+
+impl BoundaryKind {
+    /// True for the kinds a flow case uses.
+    pub fn is_flow(self) -> bool {
+        matches!(
+            self,
+            BoundaryKind::Wall
+                | BoundaryKind::MovingWall
+                | BoundaryKind::Slip
+                | BoundaryKind::Inlet
+                | BoundaryKind::Outlet
+        )
+    }
 }
 
 /// `[boundary.<patch>]`.
@@ -156,6 +183,82 @@ pub struct BoundarySection {
     pub value: Option<ValueSpec>,
     /// Outward normal gradient for `fixed_gradient`.
     pub gradient: Option<ValueSpec>,
+    /// Velocity components for `moving_wall` and `inlet` [m/s].
+    pub velocity: Option<[ValueSpec; 3]>,
+    /// Pressure for `outlet` [Pa].
+    pub pressure: Option<ValueSpec>,
+}
+
+/// Time integration of the flow.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeScheme {
+    /// Backward Euler (first order).
+    Euler,
+    /// Second-order backward differences (Euler on the first step).
+    #[default]
+    Bdf2,
+}
+
+/// `[flow]`: incompressible Navier–Stokes (paper Eqs. 1–2 with constant density).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlowSection {
+    /// Density $\rho$ [kg/m³], > 0.
+    pub density: Spanned<f64>,
+    /// Dynamic viscosity $\mu$ [Pa s], > 0.
+    pub viscosity: Spanned<f64>,
+    /// Gravity [m/s²].
+    #[serde(default)]
+    pub gravity: [f64; 3],
+    /// Convection scheme.
+    #[serde(default)]
+    pub convection: crate::discretisation::convection::ConvectionScheme,
+    /// Time scheme.
+    #[serde(default)]
+    pub time_scheme: TimeScheme,
+    /// PISO pressure correctors per outer iteration (1..=10).
+    #[serde(default = "default_piso")]
+    pub correctors: Spanned<i64>,
+    /// PIMPLE outer iterations per time step (1..=50).
+    #[serde(default = "default_outer")]
+    pub outer_correctors: Spanned<i64>,
+    /// Non-orthogonal corrections of each pressure solve (0..=10).
+    #[serde(default)]
+    pub non_orthogonal_correctors: usize,
+    /// Solve the momentum predictor (else start the correctors from the old velocity).
+    #[serde(default = "yes")]
+    pub momentum_predictor: bool,
+    /// Initial velocity components (numbers or expressions of x, y, z).
+    pub initial_velocity: Option<[ValueSpec; 3]>,
+    /// Initial pressure.
+    pub initial_pressure: Option<ValueSpec>,
+    /// Exact velocity, expressions of x, y, z, t: enables `velocity_l2_error`.
+    pub exact_velocity: Option<[String; 3]>,
+}
+
+fn default_piso() -> Spanned<i64> {
+    Spanned::new(0..0, 2)
+}
+
+fn default_outer() -> Spanned<i64> {
+    Spanned::new(0..0, 1)
+}
+
+/// `[time]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSection {
+    /// End time [s], > 0.
+    pub end_time: Spanned<f64>,
+    /// Time step [s], > 0 (the initial one when `max_courant` is set).
+    pub dt: Spanned<f64>,
+    /// Adapt dt to keep the Courant number below this (0 < Co ≤ 10).
+    pub max_courant: Option<Spanned<f64>>,
+    /// Largest step when adapting [s] (default: 10 dt).
+    pub max_dt: Option<f64>,
+    /// Write fields every this much simulated time [s] (default: only the end).
+    pub write_interval: Option<f64>,
 }
 
 /// `[output]`.
@@ -226,6 +329,10 @@ pub struct CaseFile {
     pub mesh: MeshSection,
     /// The Poisson effect.
     pub poisson: Option<PoissonSection>,
+    /// Incompressible flow.
+    pub flow: Option<FlowSection>,
+    /// Time control (transient effects).
+    pub time: Option<TimeSection>,
     /// Boundary conditions by patch name (`"*"` for all others).
     #[serde(default)]
     pub boundary: BTreeMap<String, BoundarySection>,
@@ -239,6 +346,9 @@ pub struct CaseFile {
     pub study: Option<StudySection>,
     /// Regression settings.
     pub check: Option<CheckSection>,
+    /// Comparisons with reference curves, reported as metrics.
+    #[serde(default)]
+    pub compare: Vec<crate::probe::CompareSection>,
 }
 
 /// A validated case, ready to build a simulation from.
@@ -256,6 +366,47 @@ pub struct Case {
     pub mesh_parameters: BTreeMap<String, f64>,
     /// Resolved Poisson problem, if the case has one.
     pub poisson: Option<PoissonProblem>,
+    /// Resolved flow settings, if the case has flow.
+    pub flow: Option<FlowSettings>,
+}
+
+/// `[flow]` and `[time]` validated.
+#[derive(Debug, Clone)]
+pub struct FlowSettings {
+    /// Density [kg/m³].
+    pub density: f64,
+    /// Dynamic viscosity [Pa s].
+    pub viscosity: f64,
+    /// Gravity [m/s²].
+    pub gravity: [f64; 3],
+    /// Convection scheme.
+    pub convection: crate::discretisation::convection::ConvectionScheme,
+    /// Time scheme.
+    pub time_scheme: TimeScheme,
+    /// PISO correctors.
+    pub correctors: usize,
+    /// PIMPLE outer iterations.
+    pub outer_correctors: usize,
+    /// Pressure non-orthogonal corrections.
+    pub non_orthogonal_correctors: usize,
+    /// Solve the momentum predictor.
+    pub momentum_predictor: bool,
+    /// Initial velocity.
+    pub initial_velocity: [ValueSpec; 3],
+    /// Initial pressure.
+    pub initial_pressure: ValueSpec,
+    /// Exact velocity (x, y, z, t).
+    pub exact_velocity: Option<[Expr; 3]>,
+    /// End time [s].
+    pub end_time: f64,
+    /// (Initial) time step [s].
+    pub dt: f64,
+    /// Courant limit for adaptive stepping.
+    pub max_courant: Option<f64>,
+    /// Largest adaptive step [s].
+    pub max_dt: f64,
+    /// Output interval [s].
+    pub write_interval: Option<f64>,
 }
 
 /// `[poisson]` with its expressions parsed.
@@ -415,16 +566,146 @@ impl Case {
                 })
             }
         };
-        if poisson.is_none() {
-            return Err(invalid(
-                0..0,
-                "poisson",
-                "the case enables no effect: add a [poisson] section".into(),
-            ));
+        let flow = match (&parsed.flow, &parsed.time) {
+            (None, None) => None,
+            (Some(_), None) => {
+                return Err(invalid(
+                    0..0,
+                    "time",
+                    "[flow] needs a [time] section".into(),
+                ))
+            }
+            (None, Some(_)) => {
+                return Err(invalid(
+                    0..0,
+                    "time",
+                    "[time] without a transient effect ([flow])".into(),
+                ))
+            }
+            (Some(fl), Some(tm)) => {
+                let positive = |v: &Spanned<f64>, key: &str| -> Result<f64, CaseError> {
+                    let x = *v.get_ref();
+                    if x > 0.0 && x.is_finite() {
+                        Ok(x)
+                    } else {
+                        Err(invalid(v.span(), key, format!("must be > 0 (got {x})")))
+                    }
+                };
+                let ranged =
+                    |v: &Spanned<i64>, key: &str, lo: i64, hi: i64| -> Result<usize, CaseError> {
+                        let x = *v.get_ref();
+                        if (lo..=hi).contains(&x) {
+                            Ok(x as usize)
+                        } else {
+                            Err(invalid(
+                                v.span(),
+                                key,
+                                format!("must be between {lo} and {hi} (got {x})"),
+                            ))
+                        }
+                    };
+                let density = positive(&fl.density, "flow.density")?;
+                let viscosity = positive(&fl.viscosity, "flow.viscosity")?;
+                let end_time = positive(&tm.end_time, "time.end_time")?;
+                let dt = positive(&tm.dt, "time.dt")?;
+                let max_courant = match &tm.max_courant {
+                    None => None,
+                    Some(c) => {
+                        let x = positive(c, "time.max_courant")?;
+                        if x > 10.0 {
+                            return Err(invalid(
+                                c.span(),
+                                "time.max_courant",
+                                format!("must be <= 10 (got {x})"),
+                            ));
+                        }
+                        Some(x)
+                    }
+                };
+                let exact_velocity = match &fl.exact_velocity {
+                    None => None,
+                    Some([a, b, c]) => {
+                        let e = |t: &str| {
+                            Expr::parse(t).map_err(|m| invalid(0..0, "flow.exact_velocity", m))
+                        };
+                        Some([e(a)?, e(b)?, e(c)?])
+                    }
+                };
+                let zero = || ValueSpec::Number(0.0);
+                Some(FlowSettings {
+                    density,
+                    viscosity,
+                    gravity: fl.gravity,
+                    convection: fl.convection,
+                    time_scheme: fl.time_scheme,
+                    correctors: ranged(&fl.correctors, "flow.correctors", 1, 10)?,
+                    outer_correctors: ranged(&fl.outer_correctors, "flow.outer_correctors", 1, 50)?,
+                    non_orthogonal_correctors: fl.non_orthogonal_correctors.min(10),
+                    momentum_predictor: fl.momentum_predictor,
+                    initial_velocity: fl.initial_velocity.clone().unwrap_or([
+                        zero(),
+                        zero(),
+                        zero(),
+                    ]),
+                    initial_pressure: fl.initial_pressure.clone().unwrap_or(zero()),
+                    exact_velocity,
+                    end_time,
+                    dt,
+                    max_courant,
+                    max_dt: tm.max_dt.unwrap_or(10.0 * dt),
+                    write_interval: tm.write_interval,
+                })
+            }
+        };
+        match (poisson.is_some(), flow.is_some()) {
+            (false, false) => {
+                return Err(invalid(
+                    0..0,
+                    "poisson",
+                    "the case enables no effect: add a [poisson] or [flow] section".into(),
+                ))
+            }
+            (true, true) => {
+                return Err(invalid(
+                    0..0,
+                    "flow",
+                    "a case solves either [poisson] or [flow]".into(),
+                ))
+            }
+            _ => {}
         }
 
         for (name, bc) in &parsed.boundary {
             let key = format!("boundary.{name}");
+            if flow.is_some() != bc.kind.is_flow() {
+                let allowed = if flow.is_some() {
+                    "wall, moving_wall, slip, inlet, outlet"
+                } else {
+                    "fixed_value, fixed_gradient, zero_gradient"
+                };
+                return Err(invalid(
+                    0..0,
+                    &format!("{key}.type"),
+                    format!(
+                        "{:?} is not a boundary type of this case's effect (allowed: {allowed})",
+                        bc.kind
+                    ),
+                ));
+            }
+            if matches!(bc.kind, BoundaryKind::MovingWall | BoundaryKind::Inlet)
+                && bc.velocity.is_none()
+            {
+                return Err(invalid(
+                    0..0,
+                    &key,
+                    format!("{:?} needs `velocity`", bc.kind),
+                ));
+            }
+            for v in bc.velocity.iter().flatten().chain(bc.pressure.iter()) {
+                if let ValueSpec::Expression(s) = v {
+                    Expr::parse(s).map_err(|m| invalid(0..0, &key, m))?;
+                }
+            }
             match bc.kind {
                 BoundaryKind::FixedValue if bc.value.is_none() => {
                     return Err(invalid(0..0, &key, "fixed_value needs `value`".into()))
@@ -456,6 +737,31 @@ impl Case {
             }
         }
 
+        for (i, c) in parsed.compare.iter().enumerate() {
+            let key = format!("compare[{i}] ({})", c.name);
+            let f = dir.join(&c.file);
+            if !f.is_file() {
+                return Err(invalid(
+                    0..0,
+                    &key,
+                    format!("reference file {} does not exist", f.display()),
+                ));
+            }
+            crate::probe::read_columns(&f, &c.position, &c.value)
+                .map_err(|m| invalid(0..0, &key, m))?;
+            let ok_field = match c.field.as_str() {
+                "U" => flow.is_some() && c.component < 3,
+                "p" => flow.is_some() && c.component == 0,
+                _ => false,
+            };
+            if !ok_field || c.along > 2 {
+                return Err(invalid(
+                    0..0,
+                    &key,
+                    format!("field `{}` component {} along {}: needs a flow field U (component 0..2) or p, along 0..2", c.field, c.component, c.along),
+                ));
+            }
+        }
         if let Some(study) = &parsed.study {
             if study.files.is_empty() && study.values.is_empty() {
                 return Err(invalid(
@@ -476,7 +782,8 @@ impl Case {
             }
         }
         for field in parsed.solver.keys() {
-            let known = poisson.as_ref().is_some_and(|p| &p.field == field);
+            let known = poisson.as_ref().is_some_and(|p| &p.field == field)
+                || (flow.is_some() && (field == "U" || field == "p"));
             if !known {
                 return Err(invalid(
                     0..0,
@@ -493,6 +800,7 @@ impl Case {
             file: parsed,
             mesh_file,
             poisson,
+            flow,
         })
     }
 
@@ -501,6 +809,9 @@ impl Case {
         let mut e = Vec::new();
         if self.poisson.is_some() {
             e.push("poisson");
+        }
+        if self.flow.is_some() {
+            e.push("flow");
         }
         e
     }

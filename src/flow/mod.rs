@@ -1,0 +1,622 @@
+//! Incompressible flow: paper Eqs. (1)–(2) with constant density and viscosity,
+//! $\nabla\cdot\mathbf u = s$, $\rho(\partial_t\mathbf u + \nabla\cdot(\mathbf u\mathbf u)) =
+//! -\nabla p + \mu\nabla^2\mathbf u + \rho\mathbf g$, where the divergence source $s$
+//! (zero here) is where evaporation enters later (Eq. 1).
+//!
+//! Discretisation: collocated finite volumes on the polyhedral mesh, PIMPLE (PISO
+//! correctors inside outer iterations), as OpenFOAM's `pimpleFoam`/`icoFoam`:
+//! 1. momentum matrix $a_P\mathbf u_P + \sum_N a_N\mathbf u_N = \mathbf b$: time term
+//!    (Euler or BDF2), convection with the last face flux $\phi$
+//!    ([`crate::discretisation::convection`]), diffusion $-\nabla\cdot(\mu\nabla\mathbf u)$;
+//!    one matrix for the three components; predictor with $-\nabla p^{old}$;
+//! 2. each corrector: $\mathbf H = \mathbf b - \sum_N a_N\mathbf u_N$, $\mathbf u^* = \mathbf H/a_P$,
+//!    face flux $\phi^* = \overline{\mathbf u^*}_f\cdot\mathbf S_f$ + the Rhie–Chow time
+//!    correction (OpenFOAM's `ddtCorr`); pressure equation
+//!    $\nabla\cdot(\overline{(V/a_P)}_f\nabla p) = \nabla\cdot\phi^* - s$; then
+//!    $\phi = \phi^* - \overline{(V/a_P)}_f (\nabla p)_f\cdot\mathbf S_f$ (conservative to
+//!    the pressure solver's tolerance) and $\mathbf u = \mathbf u^* - (V/a_P)\nabla p$.
+//!
+//! The face flux $\phi$ is the conserved quantity that convects everything (later the
+//! VoF fraction too); density, viscosity and the divergence source are per-cell/face
+//! arrays so that variable-property effects reuse this solver. Solvers: momentum
+//! (prefix `U_`) BiCGStab + block Jacobi/ILU, pressure (prefix `p_`) CG + BoomerAMG.
+
+pub mod boundary;
+
+use crate::case::{Case, FlowSettings, TimeScheme};
+use crate::discretisation::convection::{self, ConvectionScheme};
+use crate::discretisation::fv_matrix::Assembler;
+use crate::discretisation::{fvc, fvm, FaceGeometry, FvMatrix};
+use crate::fields::{flatten_mut, BoundaryCondition, ScalarField, VectorField};
+use crate::linalg::{Ksp, PVec};
+use crate::mesh::{Mesh, Vec3};
+use crate::simulation::SimError;
+use crate::timers::Timers;
+use boundary::FlowBoundaries;
+
+/// Figures of one time step.
+#[derive(Debug, Clone, Default)]
+pub struct StepReport {
+    /// Largest cell Courant number at the step's start.
+    pub courant: f64,
+    /// $\sum_P|\sum_f\phi_f| / \sum_f|\phi_f|$ after the last corrector.
+    pub continuity: f64,
+    /// Momentum iterations (all components, all outer iterations).
+    pub u_iterations: i32,
+    /// Pressure iterations (all solves).
+    pub p_iterations: i32,
+    /// Pressure solves.
+    pub p_solves: usize,
+    /// Wall time in pressure solves [s].
+    pub p_solve_s: f64,
+    /// Wall time in momentum solves [s].
+    pub u_solve_s: f64,
+}
+
+/// The flow effect: fields, old time levels, operators and solvers.
+pub struct Flow {
+    /// Validated settings.
+    pub settings: FlowSettings,
+    /// Velocity [m/s].
+    pub u: VectorField,
+    /// Pressure [Pa].
+    pub p: ScalarField,
+    /// Volumetric face flux $\mathbf u_f\cdot\mathbf S_f$ [m³/s] of every local face.
+    pub phi: Vec<f64>,
+    /// Divergence source $s$ per owned cell [1/s] (Eq. 1; zero without evaporation).
+    pub divergence_source: Vec<f64>,
+    u_old: Vec<Vec3>,
+    u_old2: Option<Vec<Vec3>>,
+    phi_old: Vec<f64>,
+    phi_old2: Option<Vec<f64>>,
+    bcs: FlowBoundaries,
+    geom: FaceGeometry,
+    lsq: fvc::LeastSquares,
+    mu_f: Vec<f64>,
+    rho: f64,
+    u_asm: Assembler,
+    u_ksp: Ksp,
+    p_asm: Assembler,
+    p_ksp: Ksp,
+    b: PVec,
+    x: PVec,
+    steps: usize,
+    /// Pressure iterations right after the last preconditioner setup.
+    p_setup_iterations: Option<i32>,
+    /// Rebuild the pressure preconditioner at the next assembly.
+    p_rebuild: bool,
+    /// The next pressure solve is the first after a fresh setup.
+    p_fresh: bool,
+}
+
+fn ddt_coefficients(scheme: TimeScheme, first_step: bool) -> (f64, f64, f64) {
+    // a0 u^{n+1} - a1 u^n - a2 u^{n-1}, all over dt.
+    match (scheme, first_step) {
+        (TimeScheme::Bdf2, false) => (1.5, 2.0, -0.5),
+        _ => (1.0, 1.0, 0.0),
+    }
+}
+
+impl Flow {
+    /// Builds fields from the initial conditions, the conditions and the solvers.
+    pub fn new(mesh: &Mesh, case: &Case) -> Result<Flow, SimError> {
+        let settings = case
+            .flow
+            .clone()
+            .ok_or_else(|| SimError::Input("no [flow] section".into()))?;
+        let bcs = FlowBoundaries::new(mesh, case)?;
+        let mut u = VectorField::new("U", mesh);
+        let eval = |spec: &crate::case::ValueSpec, x: &Vec3| -> Result<f64, SimError> {
+            match spec {
+                crate::case::ValueSpec::Number(v) => Ok(*v),
+                crate::case::ValueSpec::Expression(s) => crate::expr::Expr::parse(s)
+                    .map(|e| e.eval(x, 0.0))
+                    .map_err(|m| SimError::Input(format!("flow initial condition: {m}"))),
+            }
+        };
+        for c in 0..mesh.n_local() {
+            for k in 0..3 {
+                u.values[c][k] = eval(&settings.initial_velocity[k], &mesh.cell_centre[c])?;
+            }
+        }
+        let mut p = ScalarField::new("p", mesh, bcs.pressure.clone());
+        for c in 0..mesh.n_local() {
+            p.values[c] = eval(&settings.initial_pressure, &mesh.cell_centre[c])?;
+        }
+        for (k, v) in bcs.fixed_pressure.iter().enumerate() {
+            p.boundary[k] = *v;
+        }
+        p.update_boundary(mesh);
+        bcs.update_velocity(mesh, &u.values, &mut u.boundary);
+        let phi = face_flux(mesh, &u);
+
+        let geom = FaceGeometry::new(mesh);
+        let lsq = fvc::LeastSquares::new(mesh).map_err(SimError::Input)?;
+        let mu_f = vec![settings.viscosity; mesh.n_faces()];
+        let u_asm = Assembler::new(mesh)?;
+        let mut u_ksp = Ksp::new(&mesh.comm, "U_")?;
+        u_ksp.set_operators(&u_asm.mat)?;
+        u_ksp.set_from_options()?;
+        u_ksp.set_initial_guess_nonzero(true)?;
+        let mut p_asm = Assembler::new(mesh)?;
+        if !bcs.pressure_fixed {
+            p_asm.mat.set_constant_nullspace()?;
+        }
+        let mut p_ksp = Ksp::new(&mesh.comm, "p_")?;
+        p_ksp.set_operators(&p_asm.mat)?;
+        p_ksp.set_from_options()?;
+        p_ksp.set_initial_guess_nonzero(true)?;
+        let b = PVec::new(&mesh.comm, mesh.n_owned, Some(mesh.n_global))?;
+        let x = PVec::new(&mesh.comm, mesh.n_owned, Some(mesh.n_global))?;
+        Ok(Flow {
+            rho: settings.density,
+            settings,
+            u_old: u.values.clone(),
+            u_old2: None,
+            phi_old: phi.clone(),
+            phi_old2: None,
+            u,
+            p,
+            phi,
+            divergence_source: vec![0.0; mesh.n_owned],
+            bcs,
+            geom,
+            lsq,
+            mu_f,
+            u_asm,
+            u_ksp,
+            p_asm,
+            p_ksp,
+            b,
+            x,
+            steps: 0,
+            p_setup_iterations: None,
+            p_rebuild: true,
+            p_fresh: true,
+        })
+    }
+
+    /// Largest Courant number $\frac{\Delta t}{2V}\sum_f|\phi_f|$ for step `dt` (collective).
+    pub fn courant(&self, mesh: &Mesh, dt: f64) -> f64 {
+        let mut sum = vec![0.0; mesh.n_owned];
+        for f in 0..mesh.n_faces() {
+            let a = self.phi[f].abs();
+            if mesh.owner[f] < mesh.n_owned {
+                sum[mesh.owner[f]] += a;
+            }
+            if f < mesh.n_internal && mesh.neighbour[f] < mesh.n_owned {
+                sum[mesh.neighbour[f]] += a;
+            }
+        }
+        let local = (0..mesh.n_owned)
+            .map(|c| 0.5 * sum[c] * dt / mesh.cell_volume[c])
+            .fold(0.0, f64::max);
+        mesh.max(local)
+    }
+
+    /// Kinetic energy $\sum_P \frac12\rho|\mathbf u_P|^2V_P$ [J] (collective).
+    pub fn kinetic_energy(&self, mesh: &Mesh) -> f64 {
+        let local: f64 = (0..mesh.n_owned)
+            .map(|c| 0.5 * self.rho * self.u.values[c].norm_squared() * mesh.cell_volume[c])
+            .sum();
+        mesh.sum(local)
+    }
+
+    /// $L_2$ error of the velocity against the case's exact velocity at time `t`,
+    /// $\big(\sum_P|\mathbf u_P-\mathbf u(\mathbf C_P,t)|^2V_P/\sum_P V_P\big)^{1/2}$.
+    pub fn velocity_error(&self, mesh: &Mesh, t: f64) -> Option<f64> {
+        let exact = self.settings.exact_velocity.as_ref()?;
+        let (mut e2, mut vol) = (0.0, 0.0);
+        for c in 0..mesh.n_owned {
+            let x = &mesh.cell_centre[c];
+            let ue = Vec3::new(
+                exact[0].eval(x, t),
+                exact[1].eval(x, t),
+                exact[2].eval(x, t),
+            );
+            e2 += (self.u.values[c] - ue).norm_squared() * mesh.cell_volume[c];
+            vol += mesh.cell_volume[c];
+        }
+        Some((mesh.sum(e2) / mesh.sum(vol)).sqrt())
+    }
+
+    fn check_finite(&self, mesh: &Mesh, stage: &str) -> Result<(), SimError> {
+        let bad_u = (0..mesh.n_owned).find(|&c| !self.u.values[c].iter().all(|v| v.is_finite()));
+        let bad_p = (0..mesh.n_owned).find(|&c| !self.p.values[c].is_finite());
+        let (field, cell) = match (bad_u, bad_p) {
+            (Some(c), _) => ("U", Some(c)),
+            (None, Some(c)) => ("p", Some(c)),
+            _ => ("", None),
+        };
+        // Every rank must take the same branch.
+        let any = mesh.max(if cell.is_some() { 1.0 } else { 0.0 }) > 0.0;
+        if !any {
+            return Ok(());
+        }
+        let c = cell.unwrap_or(0);
+        Err(SimError::NonFinite {
+            stage: format!("step {}: {stage}", self.steps + 1),
+            field: if cell.is_some() {
+                field.into()
+            } else {
+                "U or p (another rank)".into()
+            },
+            cell: mesh.global_id(c),
+            element_tag: mesh.element_tag.get(c).copied().unwrap_or(0),
+            centre: mesh.cell_centre.get(c).copied().unwrap_or_default(),
+        })
+    }
+
+    /// Advances by `dt` (collective).
+    pub fn step(
+        &mut self,
+        mesh: &Mesh,
+        dt: f64,
+        timers: &mut Timers,
+    ) -> Result<StepReport, SimError> {
+        let mut report = StepReport {
+            courant: self.courant(mesh, dt),
+            ..Default::default()
+        };
+        let first = self.u_old2.is_none();
+        let (a0, a1, a2) = ddt_coefficients(self.settings.time_scheme, first);
+        self.u_old.clone_from(&self.u.values);
+        self.phi_old.clone_from(&self.phi);
+        let comp_bcs = self.bcs.component_conditions();
+
+        for _outer in 0..self.settings.outer_correctors {
+            // --- momentum matrix (one for the three components) ---
+            let (m, sources) = {
+                let _t = timers.scope("momentum assembly");
+                self.momentum_matrix(mesh, dt, (a0, a1, a2), &comp_bcs)
+            };
+            {
+                let _t = timers.scope("momentum assembly");
+                self.u_asm.assemble(mesh, &m)?;
+            }
+            if self.settings.momentum_predictor {
+                let grad_p = fvc::grad_gauss(mesh, &self.p);
+                let t0 = std::time::Instant::now();
+                for k in 0..3 {
+                    let rhs: Vec<f64> = (0..mesh.n_owned)
+                        .map(|c| sources[k][c] - grad_p[c][k] * mesh.cell_volume[c])
+                        .collect();
+                    self.b.copy_from_local(&rhs)?;
+                    let comp: Vec<f64> =
+                        self.u.values[..mesh.n_owned].iter().map(|v| v[k]).collect();
+                    self.x.copy_from_local(&comp)?;
+                    let stats =
+                        self.u_ksp
+                            .solve(&self.b, &mut self.x)
+                            .map_err(|e| SimError::Solver {
+                                stage: format!(
+                                    "step {}: momentum predictor U{}",
+                                    self.steps + 1,
+                                    ["x", "y", "z"][k]
+                                ),
+                                source: e,
+                            })?;
+                    report.u_iterations += stats.iterations;
+                    let mut out = vec![0.0; mesh.n_owned];
+                    self.x.copy_to_local(&mut out)?;
+                    for c in 0..mesh.n_owned {
+                        self.u.values[c][k] = out[c];
+                    }
+                }
+                let dt_u = t0.elapsed();
+                timers.add("momentum solve", dt_u);
+                report.u_solve_s += dt_u.as_secs_f64();
+                self.u.exchange(mesh);
+                self.bcs
+                    .update_velocity(mesh, &self.u.values, &mut self.u.boundary);
+            }
+
+            // --- pressure correctors ---
+            let r_au: Vec<f64> = {
+                let mut r: Vec<f64> = (0..mesh.n_local())
+                    .map(|c| {
+                        if c < mesh.n_owned {
+                            mesh.cell_volume[c] / m.diag[c]
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
+                mesh.exchange(&mut r, 1);
+                r
+            };
+            let mut r_au_f: Vec<f64> = (0..mesh.n_faces())
+                .map(|f| {
+                    if f < mesh.n_internal {
+                        let w = mesh.weight[f];
+                        w * r_au[mesh.owner[f]] + (1.0 - w) * r_au[mesh.neighbour[f]]
+                    } else {
+                        r_au[mesh.owner[f]]
+                    }
+                })
+                .collect();
+            // Fixed-flux patches carry no pressure flux.
+            for (i, patch) in mesh.patches.iter().enumerate() {
+                if self.bcs.flux_fixed(i) {
+                    for f in patch.faces() {
+                        r_au_f[f] = 0.0;
+                    }
+                }
+            }
+            // The pressure matrix changes little from step to step: keep its AMG
+            // hierarchy until the iteration count grows by half (then rebuild).
+            self.p_fresh = self.p_rebuild || self.p_setup_iterations.is_none();
+            self.p_ksp.set_reuse_preconditioner(!self.p_fresh)?;
+            self.p_rebuild = false;
+            let p_matrix = {
+                let _t = timers.scope("pressure assembly");
+                let pm = fvm::laplacian(mesh, &self.geom, &r_au_f, &self.p);
+                self.p_asm.assemble(mesh, &pm)?;
+                pm
+            };
+            for _corr in 0..self.settings.correctors {
+                let _t = timers.scope("pressure corrector");
+                self.correct(
+                    mesh,
+                    dt,
+                    (a1, a2),
+                    &m,
+                    &sources,
+                    &r_au,
+                    &r_au_f,
+                    &p_matrix,
+                    &mut report,
+                )?;
+            }
+        }
+        report.continuity = self.continuity_error(mesh);
+        if let Some(old2) = self.u_old2.as_mut() {
+            old2.clone_from(&self.u_old);
+        } else {
+            self.u_old2 = Some(self.u_old.clone());
+        }
+        if let Some(old2) = self.phi_old2.as_mut() {
+            old2.clone_from(&self.phi_old);
+        } else {
+            self.phi_old2 = Some(self.phi_old.clone());
+        }
+        self.check_finite(mesh, "end of step")?;
+        self.steps += 1;
+        Ok(report)
+    }
+
+    /// The momentum matrix and, per component, its right-hand side without the
+    /// pressure gradient.
+    fn momentum_matrix(
+        &self,
+        mesh: &Mesh,
+        dt: f64,
+        (a0, a1, a2): (f64, f64, f64),
+        comp_bcs: &[BoundaryCondition],
+    ) -> (FvMatrix, [Vec<f64>; 3]) {
+        let comps: Vec<ScalarField> = (0..3)
+            .map(|k| self.u.component(k, comp_bcs.to_vec()))
+            .collect();
+        let mut m = fvm::laplacian(mesh, &self.geom, &self.mu_f, &comps[0]);
+        let mass_flux: Vec<f64> = self.phi.iter().map(|f| self.rho * f).collect();
+        convection::add_interior(mesh, &mass_flux, self.settings.convection, &mut m);
+        let mut sources: [Vec<f64>; 3] = Default::default();
+        let needs_grad = self.settings.convection == ConvectionScheme::LinearUpwind
+            || self.geom.correction.iter().any(|t| t.norm_squared() > 0.0);
+        let old2 = self.u_old2.as_ref().unwrap_or(&self.u_old);
+        for k in 0..3 {
+            // Boundary parts of diffusion and convection depend on the component.
+            let lap = fvm::laplacian(mesh, &self.geom, &self.mu_f, &comps[k]);
+            let mut src = lap.source;
+            let mut bnd = FvMatrix::new(mesh);
+            convection::add_boundary(mesh, &mass_flux, &comps[k], &mut bnd);
+            if k == 0 {
+                for c in 0..mesh.n_owned {
+                    m.diag[c] += bnd.diag[c];
+                }
+            }
+            for c in 0..mesh.n_owned {
+                let v = self.rho * mesh.cell_volume[c] / dt;
+                src[c] += bnd.source[c]
+                    + v * (a1 * self.u_old[c][k] + a2 * old2[c][k])
+                    + self.rho * self.settings.gravity[k] * mesh.cell_volume[c];
+            }
+            if needs_grad {
+                let g = self.lsq.grad(mesh, &comps[k]);
+                if self.settings.convection == ConvectionScheme::LinearUpwind {
+                    let corr = convection::linear_upwind_correction(mesh, &mass_flux, &g);
+                    for c in 0..mesh.n_owned {
+                        src[c] += corr[c];
+                    }
+                }
+                let corr = fvc::laplacian_correction(mesh, &self.geom, &self.mu_f, &comps[k], &g);
+                for c in 0..mesh.n_owned {
+                    src[c] += corr[c];
+                }
+            }
+            sources[k] = src;
+        }
+        for c in 0..mesh.n_owned {
+            m.diag[c] += a0 * self.rho * mesh.cell_volume[c] / dt;
+        }
+        (m, sources)
+    }
+
+    /// One PISO corrector: pressure equation, conservative flux, velocity.
+    #[allow(clippy::too_many_arguments)]
+    fn correct(
+        &mut self,
+        mesh: &Mesh,
+        dt: f64,
+        (a1, a2): (f64, f64),
+        m: &FvMatrix,
+        sources: &[Vec<f64>; 3],
+        r_au: &[f64],
+        r_au_f: &[f64],
+        p_matrix: &FvMatrix,
+        report: &mut StepReport,
+    ) -> Result<(), SimError> {
+        // H/a_P per component.
+        let mut hbya = vec![Vec3::zeros(); mesh.n_local()];
+        for k in 0..3 {
+            let comp: Vec<f64> = self.u.values.iter().map(|v| v[k]).collect();
+            let mut h = sources[k].clone();
+            for f in 0..mesh.n_internal {
+                let (p, q) = (mesh.owner[f], mesh.neighbour[f]);
+                if p < mesh.n_owned {
+                    h[p] -= m.upper[f] * comp[q];
+                }
+                if q < mesh.n_owned {
+                    h[q] -= m.lower[f] * comp[p];
+                }
+            }
+            for c in 0..mesh.n_owned {
+                hbya[c][k] = h[c] / m.diag[c];
+            }
+        }
+        mesh.exchange(flatten_mut(&mut hbya), 3);
+
+        // phiHbyA with the Rhie–Chow time correction (OpenFOAM's ddtCorr).
+        let old2 = self.u_old2.as_ref().unwrap_or(&self.u_old);
+        let phi_old2 = self.phi_old2.as_ref().unwrap_or(&self.phi_old);
+        let mut phi_star = vec![0.0; mesh.n_faces()];
+        for f in 0..mesh.n_internal {
+            let (p, q, w) = (mesh.owner[f], mesh.neighbour[f], mesh.weight[f]);
+            let s = mesh.face_area[f];
+            let interp = |v: &[Vec3]| (w * v[p] + (1.0 - w) * v[q]).dot(&s);
+            let d1 = self.phi_old[f] - interp(&self.u_old);
+            let d2 = phi_old2[f] - interp(old2);
+            let coupling = 1.0 - (d1.abs() / (self.phi_old[f].abs() + 1e-300)).min(1.0);
+            phi_star[f] =
+                interp(&hbya) + coupling * self.rho / dt * r_au_f[f] * (a1 * d1 + a2 * d2);
+        }
+        for (i, patch) in mesh.patches.iter().enumerate() {
+            for f in patch.faces() {
+                phi_star[f] = if self.bcs.flux_fixed(i) {
+                    self.u.boundary[f - mesh.n_internal].dot(&mesh.face_area[f])
+                } else {
+                    hbya[mesh.owner[f]].dot(&mesh.face_area[f])
+                };
+            }
+        }
+
+        // Pressure equation: -div(rAU grad p) = -div(phi*) + s.
+        let mut rhs0 = p_matrix.source.clone();
+        let div_star = fvc::div(mesh, &phi_star);
+        for c in 0..mesh.n_owned {
+            rhs0[c] += (-div_star[c] + self.divergence_source[c]) * mesh.cell_volume[c];
+        }
+        let mut grad_p = Vec::new();
+        for k in 0..=self.settings.non_orthogonal_correctors {
+            let mut rhs = rhs0.clone();
+            if k > 0 {
+                grad_p = self.lsq.grad(mesh, &self.p);
+                let corr = fvc::laplacian_correction(mesh, &self.geom, r_au_f, &self.p, &grad_p);
+                for c in 0..mesh.n_owned {
+                    rhs[c] += corr[c];
+                }
+            }
+            if !self.bcs.pressure_fixed {
+                // The compatible part only: remove the mean (closed domain).
+                let mean = mesh.sum(rhs.iter().sum()) / mesh.n_global as f64;
+                for r in rhs.iter_mut() {
+                    *r -= mean;
+                }
+            }
+            self.b.copy_from_local(&rhs)?;
+            self.x.copy_from_local(&self.p.values[..mesh.n_owned])?;
+            let t0 = std::time::Instant::now();
+            let stats = self
+                .p_ksp
+                .solve(&self.b, &mut self.x)
+                .map_err(|e| SimError::Solver {
+                    stage: format!("step {}: pressure", self.steps + 1),
+                    source: e,
+                })?;
+            let el = t0.elapsed();
+            report.p_solve_s += el.as_secs_f64();
+            report.p_iterations += stats.iterations;
+            report.p_solves += 1;
+            if self.p_fresh {
+                self.p_setup_iterations = Some(stats.iterations);
+                self.p_fresh = false;
+            } else if let Some(its0) = self.p_setup_iterations {
+                if 2 * stats.iterations > 3 * its0 + 4 {
+                    self.p_rebuild = true;
+                }
+            }
+            self.x.copy_to_local(&mut self.p.values[..mesh.n_owned])?;
+            self.p.exchange(mesh);
+            self.p.update_boundary(mesh);
+        }
+        // Conservative flux: phi = phi* - rAU_f (grad p)_f . S with the same explicit part
+        // as the last pressure solve, so that div(phi) = s to the solver's tolerance.
+        for f in 0..mesh.n_faces() {
+            let p = mesh.owner[f];
+            let a = r_au_f[f] * self.geom.delta_coeff_area[f];
+            let mut flux = if f < mesh.n_internal {
+                a * (self.p.values[mesh.neighbour[f]] - self.p.values[p])
+            } else {
+                a * (self.p.boundary[f - mesh.n_internal] - self.p.values[p])
+            };
+            if self.settings.non_orthogonal_correctors > 0 && r_au_f[f] != 0.0 {
+                let g = if f < mesh.n_internal {
+                    let w = mesh.weight[f];
+                    w * grad_p[p] + (1.0 - w) * grad_p[mesh.neighbour[f]]
+                } else {
+                    grad_p[p]
+                };
+                flux += r_au_f[f] * self.geom.correction[f].dot(&g);
+            }
+            self.phi[f] = phi_star[f] - flux;
+        }
+
+        // Cell velocity.
+        let gp = fvc::grad_gauss(mesh, &self.p);
+        for c in 0..mesh.n_owned {
+            self.u.values[c] = hbya[c] - r_au[c] * gp[c];
+        }
+        self.u.exchange(mesh);
+        self.bcs
+            .update_velocity(mesh, &self.u.values, &mut self.u.boundary);
+        Ok(())
+    }
+
+    /// $\sum_P|\sum_f\pm\phi_f - s_PV_P| / \sum_f|\phi_f|$ over all ranks.
+    pub fn continuity_error(&self, mesh: &Mesh) -> f64 {
+        let div = fvc::div(mesh, &self.phi);
+        let num: f64 = (0..mesh.n_owned)
+            .map(|c| ((div[c] - self.divergence_source[c]) * mesh.cell_volume[c]).abs())
+            .sum();
+        let den: f64 = (0..mesh.n_faces())
+            .filter(|&f| mesh.owner[f] < mesh.n_owned)
+            .map(|f| self.phi[f].abs())
+            .sum();
+        let (num, den) = (mesh.sum(num), mesh.sum(den));
+        if den > 0.0 {
+            num / den
+        } else {
+            num
+        }
+    }
+
+    /// Time steps taken.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+}
+
+/// Face flux of a cell velocity field: linear interpolation, boundary values.
+pub fn face_flux(mesh: &Mesh, u: &VectorField) -> Vec<f64> {
+    (0..mesh.n_faces())
+        .map(|f| {
+            let v = if f < mesh.n_internal {
+                let w = mesh.weight[f];
+                w * u.values[mesh.owner[f]] + (1.0 - w) * u.values[mesh.neighbour[f]]
+            } else {
+                u.boundary[f - mesh.n_internal]
+            };
+            v.dot(&mesh.face_area[f])
+        })
+        .collect()
+}
