@@ -58,7 +58,7 @@ pub fn observed_orders(levels: &[Level]) -> BTreeMap<String, f64> {
         return out;
     };
     for (k, ec) in &c.metrics {
-        if !k.ends_with("_error") {
+        if !k.ends_with("_error") || k.starts_with("max_continuity") {
             continue;
         }
         if let Some(ef) = f.metrics.get(k) {
@@ -176,42 +176,59 @@ pub fn run(
     Ok(study)
 }
 
-/// The study as a text table.
+/// The study as a text table: every `*_error` metric, then the cost (iterations and
+/// solve time for a steady solve, steps for a transient one), then the variants.
 pub fn table(study: &Study) -> String {
-    let mut s = String::new();
-    let variants: Vec<String> = study
-        .levels
-        .first()
+    let first = study.levels.first();
+    let variants: Vec<String> = first
         .map(|l| l.variants.keys().cloned().collect())
         .unwrap_or_default();
-    s.push_str(&format!(
-        "{:<10} {:>9} {:>11} {:>11} {:>6} {:>9} {:>9}",
-        "level", "cells", "l2_error", "linf_error", "its", "solve_s", "wall_s"
-    ));
+    let errors: Vec<String> = first
+        .map(|l| {
+            l.metrics
+                .keys()
+                .filter(|k| k.ends_with("_error") && !k.starts_with("max_continuity"))
+                .cloned()
+                .collect()
+        })
+        .unwrap_or_default();
+    let transient = first.is_some_and(|l| l.metrics.contains_key("steps"));
+    let cost: Vec<(&str, &str)> = if transient {
+        vec![("steps", "steps"), ("p_iterations_per_solve", "p_its"), ("loop_s", "loop_s")]
+    } else {
+        vec![("ksp_iterations", "its"), ("first_solve_s", "solve_s")]
+    };
+    let get = |m: &BTreeMap<String, f64>, k: &str| m.get(k).copied().unwrap_or(f64::NAN);
+    let mut s = format!("{:<10} {:>9}", "level", "cells");
+    for e in &errors {
+        s.push_str(&format!(" {:>width$}", e, width = e.len().max(11)));
+    }
+    for (_, h) in &cost {
+        s.push_str(&format!(" {h:>8}"));
+    }
+    s.push_str(&format!(" {:>8} {:>8}", "wall_s", "cpu_s"));
     for v in &variants {
-        s.push_str(&format!(
-            " {:>8} {:>9}",
-            format!("{v}_its"),
-            format!("{v}_s")
-        ));
+        s.push_str(&format!(" {:>10} {:>9}", format!("{v}_its"), format!("{v}_s")));
     }
     s.push('\n');
-    let get = |m: &BTreeMap<String, f64>, k: &str| m.get(k).copied().unwrap_or(f64::NAN);
     for l in &study.levels {
-        s.push_str(&format!(
-            "{:<10} {:>9} {:>11.4e} {:>11.4e} {:>6} {:>9.4} {:>9.3}",
-            l.label,
-            l.cells,
-            get(&l.metrics, "l2_error"),
-            get(&l.metrics, "linf_error"),
-            get(&l.metrics, "ksp_iterations"),
-            get(&l.metrics, "first_solve_s"),
-            l.wall_s
-        ));
+        s.push_str(&format!("{:<10} {:>9}", l.label, l.cells));
+        for e in &errors {
+            s.push_str(&format!(" {:>width$.4e}", get(&l.metrics, e), width = e.len().max(11)));
+        }
+        for (k, _) in &cost {
+            let v = get(&l.metrics, k);
+            if k.ends_with("_s") {
+                s.push_str(&format!(" {v:>8.4}"));
+            } else {
+                s.push_str(&format!(" {v:>8.1}"));
+            }
+        }
+        s.push_str(&format!(" {:>8.3} {:>8.3}", l.wall_s, l.cpu_s));
         for v in &variants {
             let m = l.variants.get(v).cloned().unwrap_or_default();
             s.push_str(&format!(
-                " {:>8} {:>9.4}",
+                " {:>10} {:>9.4}",
                 get(&m, "ksp_iterations"),
                 get(&m, "first_solve_s")
             ));
@@ -219,7 +236,9 @@ pub fn table(study: &Study) -> String {
         s.push('\n');
     }
     for (k, p) in &study.observed_order {
-        s.push_str(&format!("observed order {k}: {p:.3}\n"));
+        if !k.starts_with("max_continuity") {
+            s.push_str(&format!("observed order {k}: {p:.3}\n"));
+        }
     }
     s
 }
@@ -246,7 +265,12 @@ pub fn plot(study: &Study, path: &Path) -> Result<(), String> {
     let metrics: Vec<&String> = study
         .levels
         .first()
-        .map(|l| l.metrics.keys().filter(|k| k.ends_with("_error")).collect())
+        .map(|l| {
+            l.metrics
+                .keys()
+                .filter(|k| k.ends_with("_error") && !k.starts_with("max_continuity"))
+                .collect()
+        })
         .unwrap_or_default();
     if metrics.is_empty() {
         return Err("no error metric to plot".into());

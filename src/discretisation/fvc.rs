@@ -15,7 +15,7 @@
 use nalgebra::Matrix3;
 
 use super::FaceGeometry;
-use crate::fields::{flatten_mut, ScalarField};
+use crate::fields::{flatten_mut, BoundaryCondition, ScalarField};
 use crate::mesh::{Mesh, Vec3};
 
 /// Face values of a field: linear on interior faces, boundary values on the boundary.
@@ -63,8 +63,40 @@ impl LeastSquares {
     /// Builds the vectors; fails with the cell's gmsh element tag if its stencil is
     /// degenerate (all neighbours in one plane).
     pub fn new(mesh: &Mesh) -> Result<LeastSquares, String> {
+        Self::with_neumann(mesh, &vec![false; mesh.patches.len()])
+    }
+
+    /// As [`LeastSquares::new`], with the boundary conditions of the field the gradient
+    /// is taken of: on patches that fix the normal gradient (zero or fixed gradient,
+    /// slip), only the normal part of $\mathbf d$ enters the fit, since such a condition
+    /// says nothing about the tangential variation. (With the full $\mathbf d$, a
+    /// zero-gradient face value $\phi_b = \phi_P$ offset tangentially from $\mathbf C_P$,
+    /// as on tetrahedra, would pollute the gradient at first order.)
+    pub fn with_conditions(mesh: &Mesh, bcs: &[BoundaryCondition]) -> Result<LeastSquares, String> {
+        let neumann: Vec<bool> = bcs
+            .iter()
+            .map(|b| !matches!(b, BoundaryCondition::FixedValue))
+            .collect();
+        Self::with_neumann(mesh, &neumann)
+    }
+
+    /// `neumann[patch]`: use the normal part of d only on that patch.
+    pub fn with_neumann(mesh: &Mesh, neumann: &[bool]) -> Result<LeastSquares, String> {
         let mut gram = vec![Matrix3::<f64>::zeros(); mesh.n_owned];
-        let d_of = |f: usize| -> Vec3 { mesh.delta[f] };
+        let mut face_neumann = vec![false; mesh.n_faces()];
+        for (patch, &nm) in mesh.patches.iter().zip(neumann) {
+            for f in patch.faces() {
+                face_neumann[f] = nm;
+            }
+        }
+        let d_of = |f: usize| -> Vec3 {
+            if face_neumann[f] {
+                let n = mesh.face_area[f].normalize();
+                mesh.delta[f].dot(&n) * n
+            } else {
+                mesh.delta[f]
+            }
+        };
         for f in 0..mesh.n_faces() {
             let d = d_of(f);
             let dd = d * d.transpose() / d.norm_squared();

@@ -71,8 +71,15 @@ pub struct Flow {
     phi_old2: Option<Vec<f64>>,
     bcs: FlowBoundaries,
     geom: FaceGeometry,
+    /// Least-squares gradients of the velocity components (Neumann on slip and outlets).
     lsq: fvc::LeastSquares,
+    /// Least-squares gradient of the pressure (Neumann on every fixed-flux patch).
+    lsq_p: fvc::LeastSquares,
     mu_f: Vec<f64>,
+    /// Skewness vectors $\mathbf c_f - (\mathbf C_P + (1-w)\mathbf d)$ of interior faces, if
+    /// any is non-zero: the face flux of $\mathbf u^*$ is then gradient-corrected to the
+    /// face centroid (linear fields exact on tetrahedra too).
+    skew: Option<Vec<Vec3>>,
     rho: f64,
     u_asm: Assembler,
     u_ksp: Ksp,
@@ -131,8 +138,26 @@ impl Flow {
         let phi = face_flux(mesh, &u);
 
         let geom = FaceGeometry::new(mesh);
-        let lsq = fvc::LeastSquares::new(mesh).map_err(SimError::Input)?;
+        let neumann_u: Vec<bool> = bcs
+            .velocity
+            .iter()
+            .map(|v| *v != boundary::VelocityBc::Fixed)
+            .collect();
+        let lsq = fvc::LeastSquares::with_neumann(mesh, &neumann_u).map_err(SimError::Input)?;
+        let lsq_p = fvc::LeastSquares::with_conditions(mesh, &bcs.pressure).map_err(SimError::Input)?;
         let mu_f = vec![settings.viscosity; mesh.n_faces()];
+        let skew_vec: Vec<Vec3> = (0..mesh.n_internal)
+            .map(|f| {
+                let ip = mesh.cell_centre[mesh.owner[f]] + (1.0 - mesh.weight[f]) * mesh.delta[f];
+                mesh.face_centre[f] - ip
+            })
+            .collect();
+        let skewed = skew_vec
+            .iter()
+            .zip(&mesh.delta[..mesh.n_internal])
+            .any(|(s, d)| s.norm() > 1e-8 * d.norm());
+        let skewed = mesh.max(if skewed { 1.0 } else { 0.0 }) > 0.0;
+        let skew = skewed.then_some(skew_vec);
         let u_asm = Assembler::new(mesh)?;
         let mut u_ksp = Ksp::new(&mesh.comm, "U_")?;
         u_ksp.set_operators(&u_asm.mat)?;
@@ -162,7 +187,9 @@ impl Flow {
             bcs,
             geom,
             lsq,
+            lsq_p,
             mu_f,
+            skew,
             u_asm,
             u_ksp,
             p_asm,
@@ -275,7 +302,7 @@ impl Flow {
                 self.u_asm.assemble(mesh, &m)?;
             }
             if self.settings.momentum_predictor {
-                let grad_p = fvc::grad_gauss(mesh, &self.p);
+                let grad_p = self.lsq_p.grad(mesh, &self.p);
                 let t0 = std::time::Instant::now();
                 for k in 0..3 {
                     let rhs: Vec<f64> = (0..mesh.n_owned)
@@ -429,7 +456,14 @@ impl Flow {
                         src[c] += corr[c];
                     }
                 }
-                let corr = fvc::laplacian_correction(mesh, &self.geom, &self.mu_f, &comps[k], &g);
+                // No non-orthogonal shear on slip planes (zero shear stress there).
+                let mut c_k = comps[k].clone();
+                for (bc, v) in c_k.bcs.iter_mut().zip(&self.bcs.velocity) {
+                    if *v == boundary::VelocityBc::Slip {
+                        *bc = BoundaryCondition::ZeroGradient;
+                    }
+                }
+                let corr = fvc::laplacian_correction(mesh, &self.geom, &self.mu_f, &c_k, &g);
                 for c in 0..mesh.n_owned {
                     src[c] += corr[c];
                 }
@@ -490,6 +524,21 @@ impl Flow {
             phi_star[f] =
                 interp(&hbya) + coupling * self.rho / dt * r_au_f[f] * (a1 * d1 + a2 * d2);
         }
+        if let Some(skew) = &self.skew {
+            // Gradient correction from the point on PN to the face centroid.
+            let mut hb = VectorField::new("HbyA", mesh);
+            hb.values.clone_from(&hbya);
+            hb.boundary.clone_from(&self.u.boundary);
+            let comp_bcs = self.bcs.component_conditions();
+            for k in 0..3 {
+                let g = self.lsq.grad(mesh, &hb.component(k, comp_bcs.clone()));
+                for f in 0..mesh.n_internal {
+                    let w = mesh.weight[f];
+                    let gf = w * g[mesh.owner[f]] + (1.0 - w) * g[mesh.neighbour[f]];
+                    phi_star[f] += gf.dot(&skew[f]) * mesh.face_area[f][k];
+                }
+            }
+        }
         for (i, patch) in mesh.patches.iter().enumerate() {
             for f in patch.faces() {
                 phi_star[f] = if self.bcs.flux_fixed(i) {
@@ -510,7 +559,7 @@ impl Flow {
         for k in 0..=self.settings.non_orthogonal_correctors {
             let mut rhs = rhs0.clone();
             if k > 0 {
-                grad_p = self.lsq.grad(mesh, &self.p);
+                grad_p = self.lsq_p.grad(mesh, &self.p);
                 let corr = fvc::laplacian_correction(mesh, &self.geom, r_au_f, &self.p, &grad_p);
                 for c in 0..mesh.n_owned {
                     rhs[c] += corr[c];
@@ -572,7 +621,7 @@ impl Flow {
         }
 
         // Cell velocity.
-        let gp = fvc::grad_gauss(mesh, &self.p);
+        let gp = self.lsq_p.grad(mesh, &self.p);
         for c in 0..mesh.n_owned {
             self.u.values[c] = hbya[c] - r_au[c] * gp[c];
         }
