@@ -26,13 +26,14 @@ import json; s = json.load(open('$out/summary.json')); m = s['metrics']
 print(m['cell_steps_per_s'], m['p_solve_s'] / m['loop_s'], m['p_iterations_per_solve'], s['cells'])")
 rm -rf "$out"
 
-peer_log=$(mktemp)
+peer_log=${PEER_LOG:-$(mktemp)}
 VARIANTS="PCG:$RANKS GAMG:$RANKS" bash "$PEERS/of_cavity3d/run.sh" > "$peer_log" 2>&1 || { cat "$peer_log"; exit 1; }
-of_pcg=$(awk -v n="of_cavity3d_PCG_np${RANKS}_loop_cellsteps_per_s" '$1=="METRIC" && $2==n {print $3}' "$peer_log")
-of_gamg=$(awk -v n="of_cavity3d_GAMG_np${RANKS}_loop_cellsteps_per_s" '$1=="METRIC" && $2==n {print $3}' "$peer_log")
+metric() { awk -v n="$1" '$1=="METRIC" && $2==n {v=$3} END{print v}' "$peer_log"; }
+of_pcg=$(metric "of_cavity3d_PCG_np${RANKS}_loop_cellsteps_per_s")
+of_gamg=$(metric "of_cavity3d_GAMG_np${RANKS}_loop_cellsteps_per_s")
+[ -n "$of_pcg" ] && [ -n "$of_gamg" ] || { echo "no OpenFOAM figures in $peer_log" >&2; exit 1; }
 grep '^RESULT' "$peer_log" >&2 || true
 grep '^WARN' "$peer_log" >&2 || true
-rm -f "$peer_log"
 python3 - <<PY
 m, pcg, gamg = $m_rate, $of_pcg, $of_gamg
 print(f"METRIC meniscus_cavity3d_loop_cellsteps_per_s {m:.4g} cell-steps/s (cells $m_cells, ranks $RANKS, p share {float($m_pfrac):.2f}, p its {float($m_pits):.1f})")

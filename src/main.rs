@@ -84,6 +84,12 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
                     q.min_volume,
                     q.max_volume
                 );
+                if let Some(f) = &case.flow {
+                    println!(
+                        "solves:    incompressible flow, rho {} mu {}, {:?} time, {:?} convection, {} PISO correctors x {} outer, dt {} to t = {}",
+                        f.density, f.viscosity, f.time_scheme, f.convection, f.correctors, f.outer_correctors, f.dt, f.end_time
+                    );
+                }
                 for (name, bc, n) in &report.patches {
                     println!("patch:     {name:<12} {bc:<15} {n} faces");
                 }

@@ -190,10 +190,10 @@ pub fn mesh_file(case: &Case, comm: &SimpleCommunicator) -> Result<PathBuf, SimE
     Ok(out)
 }
 
-/// Reads and distributes the case's mesh. Collective.
+/// Reads and distributes the case's mesh (with its periodic pairs). Collective.
 pub fn load_mesh(case: &Case, comm: &SimpleCommunicator) -> Result<Mesh, SimError> {
     let file = mesh_file(case, comm)?;
-    Ok(Mesh::read(&file, comm)?)
+    load_distributed(case, &file, comm)
 }
 
 /// Sets the PETSc options of one solver (see the module doc for the precedence).
@@ -249,8 +249,30 @@ pub struct CheckReport {
 
 /// Validates a case and its mesh without solving (collective).
 pub fn check(case: &Case, comm: &SimpleCommunicator) -> Result<CheckReport, SimError> {
-    let mesh = load_mesh(case, comm)?;
+    let msh = mesh_file(case, comm)?;
+    let mesh = load_distributed(case, &msh, comm)?;
     let quality = Quality::of(&mesh);
+    if case.flow.is_some() {
+        // Resolving the conditions checks every patch has one and every value parses.
+        crate::flow::boundary::FlowBoundaries::new(&mesh, case)?;
+        let patches = mesh
+            .patches
+            .iter()
+            .map(|patch| {
+                let kind = case
+                    .boundary_for(&patch.name)
+                    .map(|b| b.kind.name().to_string())
+                    .unwrap_or_default();
+                (patch.name.clone(), kind, mesh.sum_usize(patch.len))
+            })
+            .collect();
+        return Ok(CheckReport {
+            effects: case.effects(),
+            mesh: mesh.source.display().to_string(),
+            patches,
+            quality,
+        });
+    }
     // Building the boundary conditions checks every patch has one.
     let p = case
         .poisson
@@ -296,7 +318,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
 
     let mesh = {
         let _t = timers.scope("mesh");
-        Mesh::read(&msh, comm)?
+        load_distributed(case, &msh, comm)?
     };
     let quality = Quality::of(&mesh);
     crate::log0!(
@@ -591,6 +613,10 @@ fn run_flow(
     if let Some(e) = flow.velocity_error(&mesh, t) {
         metrics.insert("velocity_l2_error".to_string(), e);
     }
+    if let Some(e) = flow.kinetic_energy_error(&mesh, t) {
+        metrics.insert("kinetic_energy_error".to_string(), e);
+    }
+    metrics.insert("dt".to_string(), settings.dt);
     compare_with_references(case, &mesh, &flow, &mut metrics)?;
     let cpu_local = process_cpu_seconds() - cpu0;
     let summary = Summary {
@@ -669,13 +695,14 @@ fn configure_flow_solvers(case: &Case) -> Result<(), SimError> {
 
 /// Reads and distributes the mesh with the case's periodic pairs.
 fn load_distributed(case: &Case, msh: &Path, comm: &SimpleCommunicator) -> Result<Mesh, SimError> {
-    if case.file.mesh.periodic.is_empty() {
-        return Ok(Mesh::read(msh, comm)?);
-    }
-    Err(SimError::Input(format!(
-        "{}: mesh.periodic: periodic patch pairs are not available yet",
-        case.path.display()
-    )))
+    let pairs: Vec<crate::mesh::periodic::PeriodicPair> = case
+        .file
+        .mesh
+        .periodic
+        .iter()
+        .map(|[a, b]| crate::mesh::periodic::PeriodicPair::new(a, b))
+        .collect();
+    Ok(Mesh::read_periodic(msh, comm, &pairs)?)
 }
 
 /// Evaluates the case's `[[compare]]` sections against the final fields.

@@ -48,13 +48,15 @@ pub struct Study {
 }
 
 /// Observed orders of all `*_error` metrics between the last two levels.
-pub fn observed_orders(levels: &[Level]) -> BTreeMap<String, f64> {
+/// `step` names the metric the errors are measured against: `h` (mesh ladders) or
+/// `dt` (time-step ladders).
+pub fn observed_orders(levels: &[Level], step: &str) -> BTreeMap<String, f64> {
     let mut out = BTreeMap::new();
     if levels.len() < 2 {
         return out;
     }
     let (c, f) = (&levels[levels.len() - 2], &levels[levels.len() - 1]);
-    let (Some(hc), Some(hf)) = (c.metrics.get("h"), f.metrics.get("h")) else {
+    let (Some(hc), Some(hf)) = (c.metrics.get(step), f.metrics.get(step)) else {
         return out;
     };
     for (k, ec) in &c.metrics {
@@ -104,9 +106,23 @@ pub fn run(
     } else {
         let name = spec.parameter.clone().unwrap_or_default();
         for v in &spec.values {
-            let mut params = case.mesh_parameters.clone();
-            params.insert(name.clone(), *v);
-            rungs.push((format!("{name}={v}"), case.with_mesh(None, params)));
+            if name == "time.dt" {
+                let mut c = case.clone();
+                match c.flow.as_mut() {
+                    Some(f) => f.dt = *v,
+                    None => {
+                        return Err(SimError::Input(format!(
+                            "{}: study.parameter = \"time.dt\" needs a transient case",
+                            case.path.display()
+                        )))
+                    }
+                }
+                rungs.push((format!("dt={v}"), c));
+            } else {
+                let mut params = case.mesh_parameters.clone();
+                params.insert(name.clone(), *v);
+                rungs.push((format!("{name}={v}"), case.with_mesh(None, params)));
+            }
         }
     }
     if let Some(n) = max_levels {
@@ -157,7 +173,14 @@ pub fn run(
     let study = Study {
         case: case.path.display().to_string(),
         ranks: comm.size() as usize,
-        observed_order: observed_orders(&levels),
+        observed_order: observed_orders(
+            &levels,
+            if spec.parameter.as_deref() == Some("time.dt") {
+                "dt"
+            } else {
+                "h"
+            },
+        ),
         levels,
     };
     if rank == 0 {
@@ -194,7 +217,11 @@ pub fn table(study: &Study) -> String {
         .unwrap_or_default();
     let transient = first.is_some_and(|l| l.metrics.contains_key("steps"));
     let cost: Vec<(&str, &str)> = if transient {
-        vec![("steps", "steps"), ("p_iterations_per_solve", "p_its"), ("loop_s", "loop_s")]
+        vec![
+            ("steps", "steps"),
+            ("p_iterations_per_solve", "p_its"),
+            ("loop_s", "loop_s"),
+        ]
     } else {
         vec![("ksp_iterations", "its"), ("first_solve_s", "solve_s")]
     };
@@ -208,13 +235,21 @@ pub fn table(study: &Study) -> String {
     }
     s.push_str(&format!(" {:>8} {:>8}", "wall_s", "cpu_s"));
     for v in &variants {
-        s.push_str(&format!(" {:>10} {:>9}", format!("{v}_its"), format!("{v}_s")));
+        s.push_str(&format!(
+            " {:>10} {:>9}",
+            format!("{v}_its"),
+            format!("{v}_s")
+        ));
     }
     s.push('\n');
     for l in &study.levels {
         s.push_str(&format!("{:<10} {:>9}", l.label, l.cells));
         for e in &errors {
-            s.push_str(&format!(" {:>width$.4e}", get(&l.metrics, e), width = e.len().max(11)));
+            s.push_str(&format!(
+                " {:>width$.4e}",
+                get(&l.metrics, e),
+                width = e.len().max(11)
+            ));
         }
         for (k, _) in &cost {
             let v = get(&l.metrics, k);

@@ -159,6 +159,20 @@ pub enum BoundaryKind {
 }
 
 impl BoundaryKind {
+    /// Name as written in case files.
+    pub fn name(self) -> &'static str {
+        match self {
+            BoundaryKind::FixedValue => "fixed_value",
+            BoundaryKind::FixedGradient => "fixed_gradient",
+            BoundaryKind::ZeroGradient => "zero_gradient",
+            BoundaryKind::Wall => "wall",
+            BoundaryKind::MovingWall => "moving_wall",
+            BoundaryKind::Slip => "slip",
+            BoundaryKind::Inlet => "inlet",
+            BoundaryKind::Outlet => "outlet",
+        }
+    }
+
     /// True for the kinds a flow case uses.
     pub fn is_flow(self) -> bool {
         matches!(
@@ -223,6 +237,10 @@ pub struct FlowSection {
     /// PIMPLE outer iterations per time step (1..=50).
     #[serde(default = "default_outer")]
     pub outer_correctors: Spanned<i64>,
+    /// Stop the outer iterations once one changes u by less than this, relative to
+    /// max |u| (0: always run all `outer_correctors`).
+    #[serde(default)]
+    pub outer_tolerance: f64,
     /// Non-orthogonal corrections of each pressure solve (0..=10).
     #[serde(default)]
     pub non_orthogonal_correctors: usize,
@@ -385,8 +403,10 @@ pub struct FlowSettings {
     pub time_scheme: TimeScheme,
     /// PISO correctors.
     pub correctors: usize,
-    /// PIMPLE outer iterations.
+    /// Most PIMPLE outer iterations.
     pub outer_correctors: usize,
+    /// Relative velocity change that ends the outer iterations.
+    pub outer_tolerance: f64,
     /// Pressure non-orthogonal corrections.
     pub non_orthogonal_correctors: usize,
     /// Solve the momentum predictor.
@@ -640,6 +660,15 @@ impl Case {
                     time_scheme: fl.time_scheme,
                     correctors: ranged(&fl.correctors, "flow.correctors", 1, 10)?,
                     outer_correctors: ranged(&fl.outer_correctors, "flow.outer_correctors", 1, 50)?,
+                    outer_tolerance: if (0.0..1.0).contains(&fl.outer_tolerance) {
+                        fl.outer_tolerance
+                    } else {
+                        return Err(invalid(
+                            0..0,
+                            "flow.outer_tolerance",
+                            format!("must be in [0, 1) (got {})", fl.outer_tolerance),
+                        ));
+                    },
                     non_orthogonal_correctors: fl.non_orthogonal_correctors.min(10),
                     momentum_predictor: fl.momentum_predictor,
                     initial_velocity: fl.initial_velocity.clone().unwrap_or([
@@ -773,7 +802,15 @@ impl Case {
             if !study.values.is_empty() && study.parameter.is_none() {
                 return Err(invalid(0..0, "study.parameter", "missing".into()));
             }
-            if !study.values.is_empty() && ext != "geo" {
+            let dt_ladder = study.parameter.as_deref() == Some("time.dt");
+            if dt_ladder && flow.is_none() {
+                return Err(invalid(
+                    0..0,
+                    "study.parameter",
+                    "\"time.dt\" needs a [flow] case".into(),
+                ));
+            }
+            if !study.values.is_empty() && ext != "geo" && !dt_ladder {
                 return Err(invalid(
                     0..0,
                     "study.values",

@@ -51,6 +51,8 @@ pub struct StepReport {
     pub p_solve_s: f64,
     /// Wall time in momentum solves [s].
     pub u_solve_s: f64,
+    /// Outer (PIMPLE) iterations done.
+    pub outer_iterations: usize,
 }
 
 /// The flow effect: fields, old time levels, operators and solvers.
@@ -144,7 +146,8 @@ impl Flow {
             .map(|v| *v != boundary::VelocityBc::Fixed)
             .collect();
         let lsq = fvc::LeastSquares::with_neumann(mesh, &neumann_u).map_err(SimError::Input)?;
-        let lsq_p = fvc::LeastSquares::with_conditions(mesh, &bcs.pressure).map_err(SimError::Input)?;
+        let lsq_p =
+            fvc::LeastSquares::with_conditions(mesh, &bcs.pressure).map_err(SimError::Input)?;
         let mu_f = vec![settings.viscosity; mesh.n_faces()];
         let skew_vec: Vec<Vec3> = (0..mesh.n_internal)
             .map(|f| {
@@ -247,6 +250,25 @@ impl Flow {
         Some((mesh.sum(e2) / mesh.sum(vol)).sqrt())
     }
 
+    /// Relative error of the kinetic energy against that of the exact velocity at time
+    /// `t` (both summed over cell centres), if the case gives one.
+    pub fn kinetic_energy_error(&self, mesh: &Mesh, t: f64) -> Option<f64> {
+        let exact = self.settings.exact_velocity.as_ref()?;
+        let local: f64 = (0..mesh.n_owned)
+            .map(|c| {
+                let x = &mesh.cell_centre[c];
+                let ue = Vec3::new(
+                    exact[0].eval(x, t),
+                    exact[1].eval(x, t),
+                    exact[2].eval(x, t),
+                );
+                0.5 * self.rho * ue.norm_squared() * mesh.cell_volume[c]
+            })
+            .sum();
+        let ke_exact = mesh.sum(local);
+        Some((self.kinetic_energy(mesh) - ke_exact).abs() / ke_exact.max(f64::MIN_POSITIVE))
+    }
+
     fn check_finite(&self, mesh: &Mesh, stage: &str) -> Result<(), SimError> {
         let bad_u = (0..mesh.n_owned).find(|&c| !self.u.values[c].iter().all(|v| v.is_finite()));
         let bad_p = (0..mesh.n_owned).find(|&c| !self.p.values[c].is_finite());
@@ -291,7 +313,8 @@ impl Flow {
         self.phi_old.clone_from(&self.phi);
         let comp_bcs = self.bcs.component_conditions();
 
-        for _outer in 0..self.settings.outer_correctors {
+        let mut previous = self.u.values.clone();
+        for outer in 0..self.settings.outer_correctors {
             // --- momentum matrix (one for the three components) ---
             let (m, sources) = {
                 let _t = timers.scope("momentum assembly");
@@ -394,6 +417,19 @@ impl Flow {
                     &p_matrix,
                     &mut report,
                 )?;
+            }
+            report.outer_iterations = outer + 1;
+            if self.settings.outer_tolerance > 0.0 {
+                let (mut change, mut scale) = (0.0f64, 0.0f64);
+                for (a, b) in self.u.values[..mesh.n_owned].iter().zip(&previous) {
+                    change = change.max((a - b).amax());
+                    scale = scale.max(a.amax());
+                }
+                let rel = mesh.max(change) / mesh.max(scale).max(f64::MIN_POSITIVE);
+                if rel < self.settings.outer_tolerance {
+                    break;
+                }
+                previous.clone_from(&self.u.values);
             }
         }
         report.continuity = self.continuity_error(mesh);
