@@ -194,3 +194,47 @@ fn flow_solver_failure_keeps_last_good_output() {
     );
     assert!(out_dir.join("fields.xdmf").is_file(), "no fields kept");
 }
+
+/// Goal: spatial convergence of the Taylor–Green vortex on the periodic slab and the
+/// kinetic energy within 1% of the exact decay on the finer level. Mesh: periodic_slab
+/// N = 16, 32 (the N = 64 level is `meniscus study cases/taylor-green/case.toml`).
+#[test]
+fn taylor_green_spatial_order_and_energy() {
+    let d = tmpdir("tg-space");
+    let out = meniscus(&["study", "cases/taylor-green/case.toml", "--levels", "2", "--out", s(&d)]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let st = json(&d.join("study.json"));
+    let p = st["observed_order"]["velocity_l2_error"].as_f64().unwrap();
+    assert!(p >= 1.8, "Taylor-Green spatial order {p}");
+    let ke = st["levels"][1]["metrics"]["kinetic_energy_error"].as_f64().unwrap();
+    assert!(ke <= 0.01, "kinetic energy off by {ke}");
+    let c = st["levels"][1]["metrics"]["max_continuity_error"].as_f64().unwrap();
+    assert!(c <= 1e-10, "continuity error {c}");
+}
+
+/// Goal: temporal order of BDF2 + converged PIMPLE >= 1.8. Mesh: periodic_slab N = 64,
+/// dt = 0.05, 0.025, 0.0125 to t = 0.5.
+#[test]
+fn taylor_green_temporal_order_bdf2() {
+    let d = tmpdir("tg-time");
+    let out = meniscus(&["study", "cases/taylor-green/temporal.toml", "--out", s(&d)]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let st = json(&d.join("study.json"));
+    let p = st["observed_order"]["velocity_l2_error"].as_f64().unwrap();
+    assert!(p >= 1.8, "Taylor-Green temporal order {p}");
+}
+
+/// Taylor–Green on 2 ranks: periodic faces across the partition give the same answer.
+#[test]
+fn taylor_green_two_ranks_match_one_rank() {
+    let (d1, d2) = (tmpdir("tg-np1"), tmpdir("tg-np2"));
+    let base = ["run", "cases/taylor-green/case.toml", "--param", "N=16", "--no-fields", "--out"];
+    let mut a1 = base.to_vec();
+    a1.push(s(&d1));
+    let mut a2 = base.to_vec();
+    a2.push(s(&d2));
+    let s1 = run_ok(&meniscus(&a1), &d1);
+    let s2 = run_ok(&mpirun(2, &a2), &d2);
+    let (e1, e2) = (metric(&s1, "velocity_l2_error"), metric(&s2, "velocity_l2_error"));
+    assert!(((e1 - e2) / e1).abs() < 1e-6, "velocity error {e1} vs {e2}");
+}
