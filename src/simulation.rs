@@ -60,6 +60,26 @@ pub enum SimError {
         /// Cell centre.
         centre: Vec3,
     },
+    /// A step broke a constraint the solution must keep.
+    #[error("step {step} (t = {time:.6e}): {constraint} = {value:.3e} exceeds {limit:.1e}; worst in cell {cell} (gmsh element {element_tag}, centre {centre:?})")]
+    Constraint {
+        /// Step number.
+        step: usize,
+        /// Time at the end of the step.
+        time: f64,
+        /// Which constraint (e.g. `continuity error`).
+        constraint: String,
+        /// Its value.
+        value: f64,
+        /// Its limit.
+        limit: f64,
+        /// Global id of the worst cell.
+        cell: usize,
+        /// gmsh tag of the worst cell.
+        element_tag: usize,
+        /// Its centre.
+        centre: Vec3,
+    },
     /// Writing output failed.
     #[error("{path}: {source}")]
     Io {
@@ -508,6 +528,7 @@ fn run_flow(
         Ok(())
     };
     write(&mut writer, &flow, 0.0)?;
+    let mut last_written = 0.0;
 
     let mut t = 0.0;
     let mut dt = settings.dt;
@@ -528,18 +549,35 @@ fn run_flow(
     while t < settings.end_time * (1.0 - 1e-12) {
         let until = next_write - t;
         let (step_dt, why) = crate::step::choose_dt(&flow, &mesh, &settings, dt, until);
-        let report = match crate::step::advance(&mut flow, &mesh, step_dt, &mut timers) {
+        let result = crate::step::advance(&mut flow, &mesh, step_dt, &mut timers).and_then(|r| {
+            if r.continuity > settings.max_continuity_error {
+                let (cell, element_tag, centre) = flow.worst_divergence(&mesh);
+                return Err(SimError::Constraint {
+                    step: flow.steps(),
+                    time: t + step_dt,
+                    constraint: "continuity error".into(),
+                    value: r.continuity,
+                    limit: settings.max_continuity_error,
+                    cell,
+                    element_tag,
+                    centre,
+                });
+            }
+            Ok(r)
+        });
+        let report = match result {
             Ok(r) => r,
             Err(e) => {
                 // Keep the last good state on disk, then report.
                 flow.u.values = last_good.0;
                 flow.p.values = last_good.1;
                 flow.phi = last_good.2;
-                let _ = write(&mut writer, &flow, t + 0.5 * step_dt);
+                if t > last_written {
+                    let _ = write(&mut writer, &flow, t);
+                }
                 crate::log0!(
                     rank,
-                    "meniscus: step {} failed at t = {t:.6e}; last good fields written to {}",
-                    flow.steps() + 1,
+                    "meniscus: run stopped; the last good fields (t = {t:.6e}) are in {}",
                     out.display()
                 );
                 return Err(e);
@@ -575,6 +613,7 @@ fn run_flow(
         if t >= next_write * (1.0 - 1e-12) {
             let _t = timers.scope("output");
             write(&mut writer, &flow, t)?;
+            last_written = t;
             next_write = (next_write + settings.write_interval.unwrap_or(settings.end_time))
                 .min(settings.end_time);
         }

@@ -238,3 +238,22 @@ fn taylor_green_two_ranks_match_one_rank() {
     let (e1, e2) = (metric(&s1, "velocity_l2_error"), metric(&s2, "velocity_l2_error"));
     assert!(((e1 - e2) / e1).abs() < 1e-6, "velocity error {e1} vs {e2}");
 }
+
+/// A run that breaks continuity (here: a pressure solver told to stop early and call it
+/// converged) stops with exit 1, names the constraint, the step and the worst cell, and
+/// keeps the last good fields.
+#[test]
+fn flow_continuity_violation_stops_with_diagnosis() {
+    let d = tmpdir("flowdiv");
+    let out = meniscus(&[
+        "run", CAVITY, "--param", "N=8", "--out", s(&d), "--",
+        "-p_ksp_type", "richardson", "-p_pc_type", "none", "-p_ksp_max_it", "3",
+        "-p_ksp_converged_maxits",
+    ]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    for n in ["continuity error", "exceeds", "step 1", "worst in cell", "gmsh element"] {
+        assert!(err.contains(n), "message lacks `{n}`: {err}");
+    }
+    assert!(d.join("fields.xdmf").is_file(), "last good fields not kept");
+}

@@ -241,6 +241,10 @@ pub struct FlowSection {
     /// max |u| (0: always run all `outer_correctors`).
     #[serde(default)]
     pub outer_tolerance: f64,
+    /// A step whose continuity error exceeds this stops the run (diverging or
+    /// unconverged pressure); default 1e-6.
+    #[serde(default = "default_max_continuity")]
+    pub max_continuity_error: f64,
     /// Non-orthogonal corrections of each pressure solve (0..=10).
     #[serde(default)]
     pub non_orthogonal_correctors: usize,
@@ -253,6 +257,10 @@ pub struct FlowSection {
     pub initial_pressure: Option<ValueSpec>,
     /// Exact velocity, expressions of x, y, z, t: enables `velocity_l2_error`.
     pub exact_velocity: Option<[String; 3]>,
+}
+
+fn default_max_continuity() -> f64 {
+    1e-6
 }
 
 fn default_piso() -> Spanned<i64> {
@@ -407,6 +415,8 @@ pub struct FlowSettings {
     pub outer_correctors: usize,
     /// Relative velocity change that ends the outer iterations.
     pub outer_tolerance: f64,
+    /// Continuity error that stops the run.
+    pub max_continuity_error: f64,
     /// Pressure non-orthogonal corrections.
     pub non_orthogonal_correctors: usize,
     /// Solve the momentum predictor.
@@ -678,6 +688,7 @@ impl Case {
                     ]),
                     initial_pressure: fl.initial_pressure.clone().unwrap_or(zero()),
                     exact_velocity,
+                    max_continuity_error: fl.max_continuity_error,
                     end_time,
                     dt,
                     max_courant,

@@ -685,6 +685,33 @@ impl Flow {
         }
     }
 
+    /// The owned cell with the largest $|\nabla\cdot\phi - s|V$ over all ranks: (global
+    /// id, gmsh tag, centre). Collective.
+    pub fn worst_divergence(&self, mesh: &Mesh) -> (usize, usize, Vec3) {
+        let div = fvc::div(mesh, &self.phi);
+        let mut best = (-1.0, 0usize);
+        for c in 0..mesh.n_owned {
+            let e = ((div[c] - self.divergence_source[c]) * mesh.cell_volume[c]).abs();
+            if e > best.0 {
+                best = (e, c);
+            }
+        }
+        let worst = mesh.max(best.0);
+        // The rank holding it reports; ids travel as floats (exact below 2^53).
+        let mine = if best.0 == worst && mesh.n_owned > 0 {
+            mesh.global_id(best.1) as f64
+        } else {
+            -1.0
+        };
+        let id = mesh.max(mine);
+        let c = best.1;
+        if mine == id && mesh.n_owned > 0 {
+            (id as usize, mesh.element_tag[c], mesh.cell_centre[c])
+        } else {
+            (id.max(0.0) as usize, 0, Vec3::zeros())
+        }
+    }
+
     /// Time steps taken.
     pub fn steps(&self) -> usize {
         self.steps
