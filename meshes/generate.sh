@@ -4,7 +4,7 @@
 #   meshes/generate.sh               the small committed meshes (N = 4)
 #   meshes/generate.sh ladder [DIR]  N = 4, 8, 16, 32 of every .geo into DIR (default
 #                                    meshes/ladder/, git-ignored), then check them with
-#                                    cargo test --lib ladder_meshes -- --ignored
+#                                    cargo test --lib ladder_ -- --ignored
 #
 # The committed meshes were made with gmsh 4.8.4 (Debian 12). The unstructured parts
 # (tet_box, mixed_box) depend on the gmsh version; the tests check their exact cell counts.
@@ -37,11 +37,13 @@ committed)
     mesh tet_box.geo 4 tet_box_4.msh
     mesh distorted_hex_box.geo 4 distorted_hex_box_4.msh
     mesh mixed_box.geo 4 mixed_box_4.msh
+    mesh periodic_box.geo 4 periodic_box_4.msh
+    mesh periodic_tet_box.geo 4 periodic_tet_box_4.msh
     ;;
 ladder)
     dir=${2:-ladder}
     mkdir -p "$dir"
-    for geo in hex_box tet_box distorted_hex_box mixed_box; do
+    for geo in hex_box tet_box distorted_hex_box mixed_box periodic_box periodic_tet_box; do
         for n in 4 8 16 32; do
             mesh "$geo.geo" "$n" "$dir/${geo}_$n.msh"
         done

@@ -201,14 +201,25 @@ fn flow_solver_failure_keeps_last_good_output() {
 #[test]
 fn taylor_green_spatial_order_and_energy() {
     let d = tmpdir("tg-space");
-    let out = meniscus(&["study", "cases/taylor-green/case.toml", "--levels", "2", "--out", s(&d)]);
+    let out = meniscus(&[
+        "study",
+        "cases/taylor-green/case.toml",
+        "--levels",
+        "2",
+        "--out",
+        s(&d),
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let st = json(&d.join("study.json"));
     let p = st["observed_order"]["velocity_l2_error"].as_f64().unwrap();
     assert!(p >= 1.8, "Taylor-Green spatial order {p}");
-    let ke = st["levels"][1]["metrics"]["kinetic_energy_error"].as_f64().unwrap();
+    let ke = st["levels"][1]["metrics"]["kinetic_energy_error"]
+        .as_f64()
+        .unwrap();
     assert!(ke <= 0.01, "kinetic energy off by {ke}");
-    let c = st["levels"][1]["metrics"]["max_continuity_error"].as_f64().unwrap();
+    let c = st["levels"][1]["metrics"]["max_continuity_error"]
+        .as_f64()
+        .unwrap();
     assert!(c <= 1e-10, "continuity error {c}");
 }
 
@@ -228,14 +239,24 @@ fn taylor_green_temporal_order_bdf2() {
 #[test]
 fn taylor_green_two_ranks_match_one_rank() {
     let (d1, d2) = (tmpdir("tg-np1"), tmpdir("tg-np2"));
-    let base = ["run", "cases/taylor-green/case.toml", "--param", "N=16", "--no-fields", "--out"];
+    let base = [
+        "run",
+        "cases/taylor-green/case.toml",
+        "--param",
+        "N=16",
+        "--no-fields",
+        "--out",
+    ];
     let mut a1 = base.to_vec();
     a1.push(s(&d1));
     let mut a2 = base.to_vec();
     a2.push(s(&d2));
     let s1 = run_ok(&meniscus(&a1), &d1);
     let s2 = run_ok(&mpirun(2, &a2), &d2);
-    let (e1, e2) = (metric(&s1, "velocity_l2_error"), metric(&s2, "velocity_l2_error"));
+    let (e1, e2) = (
+        metric(&s1, "velocity_l2_error"),
+        metric(&s2, "velocity_l2_error"),
+    );
     assert!(((e1 - e2) / e1).abs() < 1e-6, "velocity error {e1} vs {e2}");
 }
 
@@ -246,13 +267,30 @@ fn taylor_green_two_ranks_match_one_rank() {
 fn flow_continuity_violation_stops_with_diagnosis() {
     let d = tmpdir("flowdiv");
     let out = meniscus(&[
-        "run", CAVITY, "--param", "N=8", "--out", s(&d), "--",
-        "-p_ksp_type", "richardson", "-p_pc_type", "none", "-p_ksp_max_it", "3",
+        "run",
+        CAVITY,
+        "--param",
+        "N=8",
+        "--out",
+        s(&d),
+        "--",
+        "-p_ksp_type",
+        "richardson",
+        "-p_pc_type",
+        "none",
+        "-p_ksp_max_it",
+        "3",
         "-p_ksp_converged_maxits",
     ]);
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(1), "{err}");
-    for n in ["continuity error", "exceeds", "step 1", "worst in cell", "gmsh element"] {
+    for n in [
+        "continuity error",
+        "exceeds",
+        "step 1",
+        "worst in cell",
+        "gmsh element",
+    ] {
         assert!(err.contains(n), "message lacks `{n}`: {err}");
     }
     assert!(d.join("fields.xdmf").is_file(), "last good fields not kept");

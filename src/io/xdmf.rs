@@ -28,7 +28,10 @@
 //! Every cell is written as a general polyhedron, whatever its shape (refinement makes
 //! arbitrary polyhedra): XDMF cell code 16, the number of faces $m$, then for each face its
 //! vertex count and vertex ids into `/mesh/points`, each face ordered with its right-hand
-//! normal out of the cell. A cell with faces of $n_1 \dots n_m$ vertices takes
+//! normal out of the cell; a periodic face (see [`crate::mesh::periodic`]) is written for
+//! each of its two cells with the vertices of that cell's side
+//! ([`Mesh::neighbour_face`] for the neighbour), so every cell is closed where it lies.
+//! A cell with faces of $n_1 \dots n_m$ vertices takes
 //! $2 + \sum_k (1 + n_k)$ integers. The `Topology` `DataItem`'s `Dimensions` is $L$: the
 //! XDMF3 reader returns no cells at all when it differs.
 //!
@@ -542,7 +545,12 @@ fn local_mesh_streams(mesh: &Mesh) -> (Vec<f64>, Vec<i64>) {
         topology.push(XDMF_POLYHEDRON);
         topology.push(faces.len() as i64);
         for &f in faces {
-            let nodes = mesh.face(f);
+            // A periodic face has one vertex list per side: each cell gets its own.
+            let nodes = if mesh.owner[f] == c {
+                mesh.face(f)
+            } else {
+                mesh.neighbour_face(f)
+            };
             debug_assert!(nodes.len() >= 3, "face {f} has {} vertices", nodes.len());
             topology.push(nodes.len() as i64);
             let mut push = |p: usize| {
@@ -764,6 +772,113 @@ mod tests {
         assert!(check_field_name("alpha.water").is_ok());
         assert!(check_field_name("u/x").is_err());
         assert!(check_field_name("").is_err());
+    }
+
+    /// Volume of each polyhedron of a `Mixed` stream by the divergence theorem over its
+    /// faces, each split into triangles about its vertex mean (as `mesh::geometry`).
+    fn stream_volumes(points: &[f64], topology: &[i64]) -> Vec<f64> {
+        let x = |p: i64| {
+            let p = p as usize;
+            Vec3::new(points[3 * p], points[3 * p + 1], points[3 * p + 2])
+        };
+        let mut volumes = Vec::new();
+        let mut i = 0;
+        while i < topology.len() {
+            assert_eq!(topology[i], XDMF_POLYHEDRON);
+            let n_faces = topology[i + 1] as usize;
+            i += 2;
+            let mut v = 0.0;
+            for _ in 0..n_faces {
+                let n = topology[i] as usize;
+                let face: Vec<Vec3> = topology[i + 1..i + 1 + n].iter().map(|&p| x(p)).collect();
+                let c = face.iter().sum::<Vec3>() / n as f64;
+                for k in 0..n {
+                    v += c.dot(&(face[k] - c).cross(&(face[(k + 1) % n] - c))) / 6.0;
+                }
+                i += 1 + n;
+            }
+            volumes.push(v);
+        }
+        volumes
+    }
+
+    /// On a fully periodic box each cell must be written with the vertices of its own side
+    /// of its periodic faces: a cell on the `b` side written with the `a`-side face
+    /// would not be closed. Checked on the stream (each cell's volume) and through
+    /// ParaView (tests/pvpython/check_xdmf.py: cell count, rank field, total volume 1).
+    #[test]
+    fn periodic_cells_are_written_from_their_own_side() {
+        use crate::linalg::test_session;
+        use crate::mesh::PeriodicPair;
+
+        let s = test_session();
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let pairs = [("xmin", "xmax"), ("ymin", "ymax"), ("zmin", "zmax")]
+            .map(|(a, b)| PeriodicPair::new(a, b));
+        let mesh = Mesh::read_periodic(&root.join("meshes/periodic_box_4.msh"), s.world(), &pairs)
+            .unwrap();
+        assert_eq!(mesh.n_faces(), mesh.n_internal);
+        let (points, topology) = local_mesh_streams(&mesh);
+        let volumes = stream_volumes(&points, &topology);
+        assert_eq!(volumes.len(), mesh.n_owned);
+        for (c, v) in volumes.iter().enumerate() {
+            assert!(
+                (v - mesh.cell_volume[c]).abs() < 1e-12,
+                "cell {c}: volume {v} in the stream, {} in the mesh",
+                mesh.cell_volume[c]
+            );
+        }
+
+        // One directory for all ranks: rank 0's process id.
+        let mut id = std::process::id();
+        s.world().process_at_rank(0).broadcast_into(&mut id);
+        let size = s.world().size();
+        let dir = std::env::temp_dir().join(format!("meniscus-xdmf-periodic-{id}-{size}"));
+        let mut writer = XdmfWriter::create(&mesh, &dir, "fields").unwrap();
+        let x: Vec<f64> = mesh.cell_centre[..mesh.n_owned]
+            .iter()
+            .map(|c| c.x)
+            .collect();
+        writer.write(0.0, &[("x", &x)], &[]).unwrap();
+        if s.world().rank() == 0 {
+            let mut pvpython = std::process::Command::new("pvpython");
+            // Under mpirun: pvpython must start as its own singleton, not join this job.
+            for (key, _) in std::env::vars_os() {
+                let key_str = key.to_string_lossy();
+                let launcher = [
+                    "OMPI_", "PMIX_", "ORTE_", "OPAL_", "PRTE_", "PMI_", "HYDRA_",
+                ]
+                .iter()
+                .any(|p| key_str.starts_with(p));
+                if launcher && !key_str.starts_with("OMPI_ALLOW_RUN_AS_ROOT") {
+                    pvpython.env_remove(&key);
+                }
+            }
+            let out = pvpython
+                .arg("--force-offscreen-rendering")
+                .arg(root.join("tests/pvpython/check_xdmf.py"))
+                .arg(writer.xdmf_path())
+                .args(["--cells", "64", "--field", "rank", "--min", "0"])
+                .args([
+                    "--max",
+                    &(size - 1).to_string(),
+                    "--volume",
+                    "1",
+                    "--tol",
+                    "1e-9",
+                ])
+                .output()
+                .expect("cannot start pvpython (ci/setup.sh installs paraview)");
+            assert!(
+                out.status.success(),
+                "ParaView: {}{}",
+                String::from_utf8_lossy(&out.stdout),
+                String::from_utf8_lossy(&out.stderr)
+            );
+            println!("{}", String::from_utf8_lossy(&out.stdout).trim());
+            fs::remove_dir_all(&dir).ok();
+        }
+        s.world().barrier();
     }
 
     #[test]

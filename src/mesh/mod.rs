@@ -14,6 +14,13 @@
 //! same on both sides. Cells are polyhedra and faces are vertex lists: nothing in the
 //! geometry or the operators depends on the element type.
 //!
+//! Periodic patch pairs ([`Mesh::read_periodic`], [`periodic`]) are joined in the global
+//! topology, so a periodic face is an interior face like any other: its neighbour may be
+//! a ghost, and [`Mesh::delta`] holds the neighbour's centre as seen across the face
+//! (translated), which is all the operators use. Code that needs the neighbour's
+//! position relative to the face uses [`Mesh::neighbour_centre`], never
+//! `cell_centre[neighbour[f]]`.
+//!
 //! Limitation (for now): the file is read and its topology built on every rank; the
 //! local mesh is then extracted. This is fine to a few million cells on a node; a
 //! parallel reader replaces it later without changing [`Mesh`].
@@ -21,6 +28,7 @@
 pub mod geometry;
 pub mod gmsh;
 pub mod halo;
+pub mod periodic;
 pub mod quality;
 pub mod raw;
 pub mod topology;
@@ -31,6 +39,7 @@ use mpi::topology::{Communicator, SimpleCommunicator};
 use mpi::traits::*;
 
 pub use halo::Halo;
+pub use periodic::{PeriodicError, PeriodicFaces, PeriodicPair, PeriodicTranslation};
 pub use raw::{CellKind, RawMesh, Vec3};
 use topology::{GlobalTopology, NONE};
 
@@ -100,6 +109,9 @@ pub enum MeshError {
         /// gmsh's output or the reason.
         message: String,
     },
+    /// A periodic patch pair cannot be joined (boxed: the details are large).
+    #[error(transparent)]
+    Periodic(Box<periodic::PeriodicError>),
     /// Partitioning failed.
     #[error("partitioning {file} failed: {source}")]
     Partition {
@@ -108,6 +120,12 @@ pub enum MeshError {
         /// PETSc's error.
         source: crate::linalg::LinalgError,
     },
+}
+
+impl From<periodic::PeriodicError> for MeshError {
+    fn from(e: periodic::PeriodicError) -> Self {
+        MeshError::Periodic(Box::new(e))
+    }
 }
 
 /// A named range of boundary faces (a gmsh 2D physical group).
@@ -158,8 +176,14 @@ pub struct Mesh {
     pub owner: Vec<usize>,
     /// Local neighbour cell of every interior face.
     pub neighbour: Vec<usize>,
-    /// Boundary patches, in the order of the file's physical groups.
+    /// Boundary patches, in the order of the file's physical groups (less the periodic
+    /// ones).
     pub patches: Vec<Patch>,
+    /// The periodic pairs joined, with their translations (empty for [`Mesh::read`]).
+    pub periodic_pairs: Vec<PeriodicTranslation>,
+    /// The local periodic faces (interior faces), with their translations and the
+    /// neighbour-side vertex lists.
+    pub periodic: PeriodicFaces,
     /// Area vector of each face, out of the owner [m²].
     pub face_area: Vec<Vec3>,
     /// Face centroids [m].
@@ -189,13 +213,31 @@ pub struct Mesh {
 impl Mesh {
     /// Reads a gmsh file and distributes it over `comm`.
     pub fn read(path: &Path, comm: &SimpleCommunicator) -> Result<Mesh, MeshError> {
+        Mesh::read_periodic(path, comm, &[])
+    }
+
+    /// Reads a gmsh file, joins the periodic patch `pairs` and distributes it over `comm`.
+    pub fn read_periodic(
+        path: &Path,
+        comm: &SimpleCommunicator,
+        pairs: &[PeriodicPair],
+    ) -> Result<Mesh, MeshError> {
         let raw = gmsh::read_gmsh(path)?;
-        Mesh::distribute(&raw, comm)
+        Mesh::distribute_periodic(&raw, comm, pairs)
     }
 
     /// Builds the topology, partitions it over `comm` and extracts this rank's part.
     pub fn distribute(raw: &RawMesh, comm: &SimpleCommunicator) -> Result<Mesh, MeshError> {
-        let topo = GlobalTopology::build(raw)?;
+        Mesh::distribute_periodic(raw, comm, &[])
+    }
+
+    /// [`distribute`](Self::distribute) with the periodic patch `pairs` joined.
+    pub fn distribute_periodic(
+        raw: &RawMesh,
+        comm: &SimpleCommunicator,
+        pairs: &[PeriodicPair],
+    ) -> Result<Mesh, MeshError> {
+        let topo = GlobalTopology::build_periodic(raw, pairs)?;
         let parts = partition(raw, &topo, comm)?;
         Ok(Mesh::extract(raw, &topo, &parts, comm))
     }
@@ -223,6 +265,23 @@ impl Mesh {
     /// Vertices (local point ids) of face `f`.
     pub fn face(&self, f: usize) -> &[usize] {
         &self.face_nodes[self.face_offsets[f]..self.face_offsets[f + 1]]
+    }
+
+    /// Vertices of face `f` as seen from its neighbour cell, ordered like [`face`](Self::face)
+    /// (right-hand normal out of the owner): the same list except on a periodic face,
+    /// where it is the neighbour-side face.
+    pub fn neighbour_face(&self, f: usize) -> &[usize] {
+        match self.periodic.index(f) {
+            Some(k) => self.periodic.neighbour_nodes(k),
+            None => self.face(f),
+        }
+    }
+
+    /// Centre of the neighbour of interior face `f` as seen from the owner across the face,
+    /// $\mathbf C_P + \mathbf d$ (the cell centre translated on a periodic face) [m].
+    pub fn neighbour_centre(&self, f: usize) -> Vec3 {
+        debug_assert!(f < self.n_internal);
+        self.cell_centre[self.owner[f]] + self.delta[f]
     }
 
     /// Faces of owned cell `c`.
@@ -357,14 +416,15 @@ impl Mesh {
         let mut neighbour = Vec::with_capacity(interior.len());
         let mut face_area = Vec::with_capacity(interior.len() + boundary.len());
         let mut face_centre = Vec::with_capacity(interior.len() + boundary.len());
-        let mut push_face = |f: usize, flip: bool, face_nodes: &mut Vec<usize>| {
-            let nodes = topo.face(f);
+        // Appends the local point ids of `nodes` to `out`, reversed (keeping the first
+        // vertex) if `flip`.
+        let mut push_nodes = |nodes: &[usize], flip: bool, out: &mut Vec<usize>| {
             let mut add = |n: usize| {
                 if point_local[n] == NONE {
                     point_local[n] = points.len();
                     points.push(raw.nodes[n]);
                 }
-                face_nodes.push(point_local[n]);
+                out.push(point_local[n]);
             };
             if flip {
                 add(nodes[0]);
@@ -377,18 +437,45 @@ impl Mesh {
                 }
             }
         };
-        for &(a, b, f) in &interior {
+        let mut periodic = PeriodicFaces::new();
+        for (k, &(a, b, f)) in interior.iter().enumerate() {
             let flip = new_id[topo.owner[f]] != a;
-            push_face(f, flip, &mut face_nodes);
-            face_offsets.push(face_nodes.len());
             owner.push(local_of(a));
             neighbour.push(local_of(b));
-            let s = topo.face_area[f];
-            face_area.push(if flip { -s } else { s });
-            face_centre.push(topo.face_centre[f]);
+            match topo.periodic_link(f) {
+                None => {
+                    push_nodes(topo.face(f), flip, &mut face_nodes);
+                    let s = topo.face_area[f];
+                    face_area.push(if flip { -s } else { s });
+                    face_centre.push(topo.face_centre[f]);
+                }
+                // Owner on the `a` side: the topology face as it is; the neighbour (on
+                // `b`) is seen translated by t.
+                Some(link) if !flip => {
+                    push_nodes(topo.face(f), false, &mut face_nodes);
+                    face_area.push(topo.face_area[f]);
+                    face_centre.push(topo.face_centre[f]);
+                    push_nodes(&link.partner_nodes, true, &mut periodic.nodes);
+                    periodic.shift.push(link.translation);
+                }
+                // Owner on the `b` side: the `b` face, out of its own cell; the neighbour
+                // (on `a`) is seen translated by -t.
+                Some(link) => {
+                    push_nodes(&link.partner_nodes, false, &mut face_nodes);
+                    face_area.push(link.partner_area);
+                    face_centre.push(link.partner_centre);
+                    push_nodes(topo.face(f), true, &mut periodic.nodes);
+                    periodic.shift.push(-link.translation);
+                }
+            }
+            face_offsets.push(face_nodes.len());
+            if topo.periodic_link(f).is_some() {
+                periodic.faces.push(k);
+                periodic.offsets.push(periodic.nodes.len());
+            }
         }
         let n_internal = interior.len();
-        let mut patches: Vec<Patch> = raw
+        let mut patches: Vec<Patch> = topo
             .patches
             .iter()
             .map(|name| Patch {
@@ -398,7 +485,7 @@ impl Mesh {
             })
             .collect();
         for (k, &(p, a, f)) in boundary.iter().enumerate() {
-            push_face(f, false, &mut face_nodes);
+            push_nodes(topo.face(f), false, &mut face_nodes);
             face_offsets.push(face_nodes.len());
             owner.push(local_of(a));
             face_area.push(topo.face_area[f]);
@@ -459,7 +546,7 @@ impl Mesh {
             }
         }
 
-        let delta: Vec<Vec3> = (0..owner.len())
+        let mut delta: Vec<Vec3> = (0..owner.len())
             .map(|f| {
                 if f < n_internal {
                     cell_centre[neighbour[f]] - cell_centre[owner[f]]
@@ -468,6 +555,9 @@ impl Mesh {
                 }
             })
             .collect();
+        for (&f, shift) in periodic.faces.iter().zip(&periodic.shift) {
+            delta[f] = (cell_centre[neighbour[f]] + shift) - cell_centre[owner[f]];
+        }
         let weight = (0..n_internal)
             .map(|f| {
                 let s = face_area[f];
@@ -515,6 +605,8 @@ impl Mesh {
             owner,
             neighbour,
             patches,
+            periodic_pairs: topo.translations.clone(),
+            periodic,
             face_area,
             face_centre,
             delta,

@@ -1,7 +1,9 @@
 //! Mesh quality metrics, reduced over all ranks.
 //!
 //! - non-orthogonality: angle between $\mathbf d = \mathbf C_N - \mathbf C_P$ (or
-//!   $\mathbf c_f - \mathbf C_P$ on the boundary) and $\mathbf S_f$;
+//!   $\mathbf c_f - \mathbf C_P$ on the boundary) and $\mathbf S_f$, with
+//!   [`Mesh::delta`] as $\mathbf d$, so across a periodic face $\mathbf C_N$ is the
+//!   translated neighbour centre;
 //! - skewness: distance from the face centroid to where the line $PN$ crosses the face
 //!   plane, over $|\mathbf d|$ (OpenFOAM's `checkMesh` measure up to normalisation);
 //! - volume ratio: largest $\max(V_P/V_N, V_N/V_P)$ over interior faces.

@@ -5,10 +5,18 @@
 //! (its patch). A face seen three times is a non-manifold mesh and is rejected. Each
 //! element's own signed volume (from its gmsh node order) is checked before anything
 //! else, so an inverted element is named by its gmsh tag.
+//!
+//! Periodic patch pairs ([`GlobalTopology::build_periodic`], see [`super::periodic`])
+//! are joined afterwards: each face of patch `a` and its translate on patch `b` become
+//! one interior face (owner on `a`, `a`-side geometry), the `b` faces are removed, both
+//! patches leave [`GlobalTopology::patches`], and [`GlobalTopology::periodic`] keeps the
+//! `b` side of each joined face. The cell graph (for the partitioner) and the ghost
+//! layer then include the periodic neighbours like any other.
 
 use std::collections::HashMap;
 
 use super::geometry::{cell_volume_centroid, face_area_centroid};
+use super::periodic::{self, PeriodicLink, PeriodicPair, PeriodicTranslation};
 use super::raw::{RawMesh, Vec3};
 use super::MeshError;
 
@@ -26,8 +34,11 @@ pub struct GlobalTopology {
     pub owner: Vec<usize>,
     /// Neighbour cell of each face, or [`NONE`] on the boundary.
     pub neighbour: Vec<usize>,
-    /// Patch of each boundary face, or [`NONE`] for interior faces.
+    /// Patch of each boundary face (index into `patches`), or [`NONE`] for interior
+    /// faces.
     pub patch: Vec<usize>,
+    /// Patch names: the file's physical groups, in file order, less the periodic ones.
+    pub patches: Vec<String>,
     /// Area vector of each face (outward from the owner) [m²].
     pub face_area: Vec<Vec3>,
     /// Centroid of each face [m].
@@ -40,6 +51,10 @@ pub struct GlobalTopology {
     pub cell_offsets: Vec<usize>,
     /// Faces of each cell.
     pub cell_faces: Vec<usize>,
+    /// Periodic (joined) faces, by increasing face; empty without periodic pairs.
+    pub periodic: Vec<PeriodicLink>,
+    /// The periodic pairs joined, in the order given, with their translations.
+    pub translations: Vec<PeriodicTranslation>,
 }
 
 type FaceKey = [usize; 4];
@@ -68,6 +83,22 @@ impl GlobalTopology {
     /// Vertices of face `f`.
     pub fn face(&self, f: usize) -> &[usize] {
         &self.face_nodes[self.face_offsets[f]..self.face_offsets[f + 1]]
+    }
+
+    /// The periodic link of face `f`, if `f` is a joined face.
+    pub fn periodic_link(&self, f: usize) -> Option<&PeriodicLink> {
+        self.periodic
+            .binary_search_by_key(&f, |l| l.face)
+            .ok()
+            .map(|k| &self.periodic[k])
+    }
+
+    /// [`build`](Self::build), then joins the faces of each periodic pair (see
+    /// [`super::periodic`]). With no pairs, the same as `build`.
+    pub fn build_periodic(raw: &RawMesh, pairs: &[PeriodicPair]) -> Result<Self, MeshError> {
+        let mut topo = GlobalTopology::build(raw)?;
+        periodic::connect(raw, &mut topo, pairs)?;
+        Ok(topo)
     }
 
     /// Builds faces, matches boundary faces to patches and computes the geometry.
@@ -214,12 +245,15 @@ impl GlobalTopology {
             owner,
             neighbour,
             patch,
+            patches: raw.patches.clone(),
             face_area,
             face_centre,
             cell_volume,
             cell_centre,
             cell_offsets,
             cell_faces,
+            periodic: Vec::new(),
+            translations: Vec::new(),
         })
     }
 }
