@@ -295,3 +295,27 @@ fn flow_continuity_violation_stops_with_diagnosis() {
     }
     assert!(d.join("fields.xdmf").is_file(), "last good fields not kept");
 }
+
+/// A periodic pair whose faces do not match: exit 2, naming the pair and a face.
+#[test]
+fn flow_bad_input_periodic_pair_mismatch() {
+    let d = tmpdir("periodic-mismatch");
+    let text = std::fs::read_to_string(root().join("cases/taylor-green/case.toml")).unwrap();
+    let text = text
+        .replace("../../meshes/", &format!("{}/meshes/", root().display()))
+        .replace(
+            "[[\"xmin\", \"xmax\"], [\"ymin\", \"ymax\"]]",
+            "[[\"xmin\", \"ymax\"], [\"ymin\", \"xmax\"]]",
+        );
+    let case = d.join("case.toml");
+    std::fs::write(&case, text).unwrap();
+    let out_dir = d.join("out");
+    let out = meniscus(&["run", s(&case), "--param", "N=8", "--out", s(&out_dir)]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("periodic pair xmin/ymax") && err.contains("face at"),
+        "{err}"
+    );
+    assert!(!out_dir.exists());
+}

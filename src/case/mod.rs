@@ -245,6 +245,9 @@ pub struct FlowSection {
     /// unconverged pressure); default 1e-6.
     #[serde(default = "default_max_continuity")]
     pub max_continuity_error: f64,
+    /// Relative tolerance of the pressure solves before the last corrector of each outer
+    /// iteration (OpenFOAM's `p` relTol; the last uses `-p_ksp_rtol`, OpenFOAM's `pFinal`).
+    pub pressure_relative_tolerance: Option<f64>,
     /// Non-orthogonal corrections of each pressure solve (0..=10).
     #[serde(default)]
     pub non_orthogonal_correctors: usize,
@@ -417,6 +420,8 @@ pub struct FlowSettings {
     pub outer_tolerance: f64,
     /// Continuity error that stops the run.
     pub max_continuity_error: f64,
+    /// Pressure rtol of non-final correctors.
+    pub pressure_relative_tolerance: Option<f64>,
     /// Pressure non-orthogonal corrections.
     pub non_orthogonal_correctors: usize,
     /// Solve the momentum predictor.
@@ -689,6 +694,16 @@ impl Case {
                     initial_pressure: fl.initial_pressure.clone().unwrap_or(zero()),
                     exact_velocity,
                     max_continuity_error: fl.max_continuity_error,
+                    pressure_relative_tolerance: match fl.pressure_relative_tolerance {
+                        Some(r) if !(r > 0.0 && r < 1.0) => {
+                            return Err(invalid(
+                                0..0,
+                                "flow.pressure_relative_tolerance",
+                                format!("must be in (0, 1) (got {r})"),
+                            ))
+                        }
+                        other => other,
+                    },
                     end_time,
                     dt,
                     max_courant,

@@ -96,6 +96,12 @@ pub struct Flow {
     p_rebuild: bool,
     /// The next pressure solve is the first after a fresh setup.
     p_fresh: bool,
+    /// (rtol, atol) of the final pressure corrector, from the options.
+    p_tolerances: (f64, f64),
+    /// The corrector running is the last of its outer iteration.
+    p_final: bool,
+    /// Linear upwind or a non-orthogonal mesh: the momentum sources need grad u.
+    needs_velocity_gradient: bool,
 }
 
 fn ddt_coefficients(scheme: TimeScheme, first_step: bool) -> (f64, f64, f64) {
@@ -174,6 +180,10 @@ impl Flow {
         p_ksp.set_operators(&p_asm.mat)?;
         p_ksp.set_from_options()?;
         p_ksp.set_initial_guess_nonzero(true)?;
+        let (p_rtol, p_atol, _, _) = p_ksp.tolerances()?;
+        let non_orthogonal = geom.correction.iter().any(|t| t.norm_squared() > 0.0);
+        let needs_velocity_gradient = settings.convection == ConvectionScheme::LinearUpwind
+            || mesh.max(if non_orthogonal { 1.0 } else { 0.0 }) > 0.0;
         let b = PVec::new(&mesh.comm, mesh.n_owned, Some(mesh.n_global))?;
         let x = PVec::new(&mesh.comm, mesh.n_owned, Some(mesh.n_global))?;
         Ok(Flow {
@@ -203,6 +213,9 @@ impl Flow {
             p_setup_iterations: None,
             p_rebuild: true,
             p_fresh: true,
+            p_tolerances: (p_rtol, p_atol),
+            p_final: true,
+            needs_velocity_gradient,
         })
     }
 
@@ -404,8 +417,14 @@ impl Flow {
                 self.p_asm.assemble(mesh, &pm)?;
                 pm
             };
-            for _corr in 0..self.settings.correctors {
+            for corr in 0..self.settings.correctors {
                 let _t = timers.scope("pressure corrector");
+                self.p_final = corr + 1 == self.settings.correctors;
+                if let Some(rel) = self.settings.pressure_relative_tolerance {
+                    let last = corr + 1 == self.settings.correctors;
+                    let rtol = if last { self.p_tolerances.0 } else { rel };
+                    self.p_ksp.set_tolerances(rtol, self.p_tolerances.1)?;
+                }
                 self.correct(
                     mesh,
                     dt,
@@ -457,54 +476,74 @@ impl Flow {
         (a0, a1, a2): (f64, f64, f64),
         comp_bcs: &[BoundaryCondition],
     ) -> (FvMatrix, [Vec<f64>; 3]) {
-        let comps: Vec<ScalarField> = (0..3)
-            .map(|k| self.u.component(k, comp_bcs.to_vec()))
-            .collect();
-        let mut m = fvm::laplacian(mesh, &self.geom, &self.mu_f, &comps[0]);
+        // Interior coefficients (the boundary coefficients follow, for all components).
+        let mut m = fvm::laplacian(
+            mesh,
+            &self.geom,
+            &self.mu_f,
+            &self.u.component(0, comp_bcs.to_vec()),
+        );
+        m.source.iter_mut().for_each(|x| *x = 0.0);
         let mass_flux: Vec<f64> = self.phi.iter().map(|f| self.rho * f).collect();
         convection::add_interior(mesh, &mass_flux, self.settings.convection, &mut m);
-        let mut sources: [Vec<f64>; 3] = Default::default();
-        let needs_grad = self.settings.convection == ConvectionScheme::LinearUpwind
-            || self.geom.correction.iter().any(|t| t.norm_squared() > 0.0);
         let old2 = self.u_old2.as_ref().unwrap_or(&self.u_old);
-        for k in 0..3 {
-            // Boundary parts of diffusion and convection depend on the component.
-            let lap = fvm::laplacian(mesh, &self.geom, &self.mu_f, &comps[k]);
-            let mut src = lap.source;
-            let mut bnd = FvMatrix::new(mesh);
-            convection::add_boundary(mesh, &mass_flux, &comps[k], &mut bnd);
-            if k == 0 {
-                for c in 0..mesh.n_owned {
-                    m.diag[c] += bnd.diag[c];
+        let mut sources: [Vec<f64>; 3] = Default::default();
+        for (k, src) in sources.iter_mut().enumerate() {
+            *src = (0..mesh.n_owned)
+                .map(|c| {
+                    let v = mesh.cell_volume[c];
+                    self.rho * v / dt * (a1 * self.u_old[c][k] + a2 * old2[c][k])
+                        + self.rho * self.settings.gravity[k] * v
+                })
+                .collect();
+        }
+        // Boundary faces: diffusion to a known face velocity, convection of the face
+        // value (inflow, Dirichlet) or of the cell value (outflow through an outlet).
+        for (patch, bc) in mesh.patches.iter().zip(comp_bcs) {
+            let fixed = matches!(bc, BoundaryCondition::FixedValue);
+            for f in patch.faces() {
+                let (c, ub, flx) = (
+                    mesh.owner[f],
+                    self.u.boundary[f - mesh.n_internal],
+                    mass_flux[f],
+                );
+                if fixed {
+                    // (fvm::laplacian put a on the diagonal already.)
+                    let a = self.mu_f[f] * self.geom.delta_coeff_area[f];
+                    for k in 0..3 {
+                        sources[k][c] += a * ub[k];
+                    }
+                }
+                if !fixed && flx >= 0.0 {
+                    m.diag[c] += flx;
+                } else {
+                    for k in 0..3 {
+                        sources[k][c] -= flx * ub[k];
+                    }
                 }
             }
-            for c in 0..mesh.n_owned {
-                let v = self.rho * mesh.cell_volume[c] / dt;
-                src[c] += bnd.source[c]
-                    + v * (a1 * self.u_old[c][k] + a2 * old2[c][k])
-                    + self.rho * self.settings.gravity[k] * mesh.cell_volume[c];
-            }
-            if needs_grad {
-                let g = self.lsq.grad(mesh, &comps[k]);
+        }
+        if self.needs_velocity_gradient {
+            for k in 0..3 {
+                let mut comp = self.u.component(k, comp_bcs.to_vec());
+                let g = self.lsq.grad(mesh, &comp);
                 if self.settings.convection == ConvectionScheme::LinearUpwind {
                     let corr = convection::linear_upwind_correction(mesh, &mass_flux, &g);
                     for c in 0..mesh.n_owned {
-                        src[c] += corr[c];
+                        sources[k][c] += corr[c];
                     }
                 }
                 // No non-orthogonal shear on slip planes (zero shear stress there).
-                let mut c_k = comps[k].clone();
-                for (bc, v) in c_k.bcs.iter_mut().zip(&self.bcs.velocity) {
+                for (bc, v) in comp.bcs.iter_mut().zip(&self.bcs.velocity) {
                     if *v == boundary::VelocityBc::Slip {
                         *bc = BoundaryCondition::ZeroGradient;
                     }
                 }
-                let corr = fvc::laplacian_correction(mesh, &self.geom, &self.mu_f, &c_k, &g);
+                let corr = fvc::laplacian_correction(mesh, &self.geom, &self.mu_f, &comp, &g);
                 for c in 0..mesh.n_owned {
-                    src[c] += corr[c];
+                    sources[k][c] += corr[c];
                 }
             }
-            sources[k] = src;
         }
         for c in 0..mesh.n_owned {
             m.diag[c] += a0 * self.rho * mesh.cell_volume[c] / dt;
@@ -622,7 +661,9 @@ impl Flow {
             report.p_solve_s += el.as_secs_f64();
             report.p_iterations += stats.iterations;
             report.p_solves += 1;
-            if self.p_fresh {
+            // Compare final-corrector solves only (non-final ones may be looser).
+            if !self.p_final {
+            } else if self.p_fresh {
                 self.p_setup_iterations = Some(stats.iterations);
                 self.p_fresh = false;
             } else if let Some(its0) = self.p_setup_iterations {
