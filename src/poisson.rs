@@ -75,17 +75,7 @@ pub fn boundary_conditions(
     exact: Option<&Expr>,
     field: &mut ScalarField,
 ) -> Result<(), SimError> {
-    for name in case.file.boundary.keys() {
-        if name != "*" && mesh.patch_index(name).is_none() {
-            let known: Vec<&str> = mesh.patches.iter().map(|p| p.name.as_str()).collect();
-            return Err(SimError::Input(format!(
-                "{}: boundary.{name}: the mesh {} has no patch `{name}` (patches: {})",
-                case.path.display(),
-                mesh.source.display(),
-                known.join(", ")
-            )));
-        }
-    }
+    crate::simulation::check_boundary_names(mesh, case)?;
     let eval = |spec: &ValueSpec, p: &Vec3| -> f64 {
         match spec {
             ValueSpec::Number(v) => *v,
@@ -95,15 +85,7 @@ pub fn boundary_conditions(
     };
     let mut bcs = Vec::with_capacity(mesh.patches.len());
     for patch in &mesh.patches {
-        let Some(bc) = case.boundary_for(&patch.name) else {
-            return Err(SimError::Input(format!(
-                "{}: patch `{}` of {} has no boundary condition: add [boundary.{}] (or [boundary.\"*\"])",
-                case.path.display(),
-                patch.name,
-                mesh.source.display(),
-                patch.name
-            )));
-        };
+        let bc = crate::simulation::boundary_section(mesh, case, &patch.name)?;
         let cond = match bc.kind {
             BoundaryKind::FixedValue => {
                 let spec = bc.value.as_ref().ok_or_else(|| {

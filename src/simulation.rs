@@ -433,23 +433,11 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     if let Some(e) = report.linf_error {
         metrics.insert("linf_error".to_string(), e);
     }
-    let cpu_local = process_cpu_seconds() - cpu0;
-    let summary = Summary {
-        case: case.path.display().to_string(),
-        mesh: mesh.source.display().to_string(),
-        cells: mesh.n_global,
-        ranks: mesh.size(),
-        wall_s: t0.elapsed().as_secs_f64(),
-        cpu_s: mesh.sum(cpu_local),
-        effects: case.effects().iter().map(|s| s.to_string()).collect(),
-        metrics,
-        timings: timers.seconds(),
-        solvers: BTreeMap::from([(
-            p.field.clone(),
-            format!("{}+{}", report.ksp_type, report.pc_type),
-        )]),
-        quality: serde_json::to_value(&quality).ok(),
-    };
+    let solvers = BTreeMap::from([(
+        p.field.clone(),
+        format!("{}+{}", report.ksp_type, report.pc_type),
+    )]);
+    let summary = summarise(case, &mesh, (t0, cpu0), metrics, &timers, solvers, &quality);
     if rank == 0 {
         summary.write(&out).map_err(|source| SimError::Io {
             path: out.join("summary.json").display().to_string(),
@@ -657,23 +645,11 @@ fn run_flow(
     }
     metrics.insert("dt".to_string(), settings.dt);
     compare_with_references(case, &mesh, &flow, &mut metrics)?;
-    let cpu_local = process_cpu_seconds() - cpu0;
-    let summary = Summary {
-        case: case.path.display().to_string(),
-        mesh: mesh.source.display().to_string(),
-        cells: mesh.n_global,
-        ranks: mesh.size(),
-        wall_s: t0.elapsed().as_secs_f64(),
-        cpu_s: mesh.sum(cpu_local),
-        effects: case.effects().iter().map(|s| s.to_string()).collect(),
-        metrics,
-        timings: timers.seconds(),
-        solvers: BTreeMap::from([
-            ("U".to_string(), solver_name("U_")),
-            ("p".to_string(), solver_name("p_")),
-        ]),
-        quality: serde_json::to_value(&quality).ok(),
-    };
+    let solvers = BTreeMap::from([
+        ("U".to_string(), solver_name("U_")),
+        ("p".to_string(), solver_name("p_")),
+    ]);
+    let summary = summarise(case, &mesh, (t0, cpu0), metrics, &timers, solvers, &quality);
     drop(writer);
     if rank == 0 {
         summary.write(&out).map_err(|source| SimError::Io {
@@ -781,4 +757,61 @@ fn compare_with_references(
         );
     }
     Ok(())
+}
+
+/// Rejects `[boundary.<name>]` sections naming no patch of the mesh.
+pub(crate) fn check_boundary_names(mesh: &Mesh, case: &Case) -> Result<(), SimError> {
+    for name in case.file.boundary.keys() {
+        if name != "*" && mesh.patch_index(name).is_none() {
+            let known: Vec<&str> = mesh.patches.iter().map(|p| p.name.as_str()).collect();
+            return Err(SimError::Input(format!(
+                "{}: boundary.{name}: the mesh {} has no patch `{name}` (patches: {})",
+                case.path.display(),
+                mesh.source.display(),
+                known.join(", ")
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The boundary section that applies to `patch`, or an error naming the patch.
+pub(crate) fn boundary_section<'a>(
+    mesh: &Mesh,
+    case: &'a Case,
+    patch: &str,
+) -> Result<&'a crate::case::BoundarySection, SimError> {
+    case.boundary_for(patch).ok_or_else(|| {
+        SimError::Input(format!(
+            "{}: patch `{patch}` of {} has no boundary condition: add [boundary.{patch}] (or [boundary.\"*\"])",
+            case.path.display(),
+            mesh.source.display(),
+        ))
+    })
+}
+
+/// Assembles a run's `summary.json` contents (collective: CPU time is summed).
+fn summarise(
+    case: &Case,
+    mesh: &Mesh,
+    started: (Instant, f64),
+    metrics: BTreeMap<String, f64>,
+    timers: &Timers,
+    solvers: BTreeMap<String, String>,
+    quality: &Quality,
+) -> Summary {
+    let cpu_local = process_cpu_seconds() - started.1;
+    Summary {
+        case: case.path.display().to_string(),
+        mesh: mesh.source.display().to_string(),
+        cells: mesh.n_global,
+        ranks: mesh.size(),
+        wall_s: started.0.elapsed().as_secs_f64(),
+        cpu_s: mesh.sum(cpu_local),
+        effects: case.effects().iter().map(|s| s.to_string()).collect(),
+        metrics,
+        timings: timers.seconds(),
+        solvers,
+        quality: serde_json::to_value(quality).ok(),
+    }
 }

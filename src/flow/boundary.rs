@@ -55,17 +55,7 @@ fn eval(spec: &ValueSpec, p: &Vec3, what: &str) -> Result<f64, SimError> {
 impl FlowBoundaries {
     /// Resolves the case's sections against the mesh patches.
     pub fn new(mesh: &Mesh, case: &Case) -> Result<FlowBoundaries, SimError> {
-        for name in case.file.boundary.keys() {
-            if name != "*" && mesh.patch_index(name).is_none() {
-                let known: Vec<&str> = mesh.patches.iter().map(|p| p.name.as_str()).collect();
-                return Err(SimError::Input(format!(
-                    "{}: boundary.{name}: the mesh {} has no patch `{name}` (patches: {})",
-                    case.path.display(),
-                    mesh.source.display(),
-                    known.join(", ")
-                )));
-            }
-        }
+        crate::simulation::check_boundary_names(mesh, case)?;
         let nb = mesh.n_faces() - mesh.n_internal;
         let mut fb = FlowBoundaries {
             velocity: Vec::new(),
@@ -75,15 +65,7 @@ impl FlowBoundaries {
             pressure_fixed: false,
         };
         for patch in &mesh.patches {
-            let Some(bc) = case.boundary_for(&patch.name) else {
-                return Err(SimError::Input(format!(
-                    "{}: patch `{}` of {} has no boundary condition: add [boundary.{}] (or [boundary.\"*\"])",
-                    case.path.display(),
-                    patch.name,
-                    mesh.source.display(),
-                    patch.name
-                )));
-            };
+            let bc = crate::simulation::boundary_section(mesh, case, &patch.name)?;
             let key = format!("boundary.{}", patch.name);
             let (u, p) = match bc.kind {
                 BoundaryKind::Wall => (VelocityBc::Fixed, BoundaryCondition::ZeroGradient),
