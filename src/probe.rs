@@ -40,6 +40,10 @@ pub struct CompareSection {
     /// Reference scale (e.g. the lid speed) dividing the errors.
     #[serde(default = "one")]
     pub scale: f64,
+    /// Positions of reference rows left out of the comparison (each with its reason in
+    /// the case file), matched to 1e-9.
+    #[serde(default)]
+    pub exclude: Vec<f64>,
 }
 
 fn one() -> f64 {

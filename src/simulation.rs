@@ -742,7 +742,12 @@ fn compare_with_references(
         };
         let grad = lsq.grad(mesh, &field);
         let (mut max, mut sum2) = (0.0f64, 0.0);
+        let mut used = 0usize;
         for (s, reference) in &data {
+            if c.exclude.iter().any(|e| (e - s).abs() < 1e-9) {
+                continue;
+            }
+            used += 1;
             let mut x = Vec3::from(c.at);
             x[c.along] = *s;
             let v = crate::probe::sample(mesh, &field, &grad, &x);
@@ -753,7 +758,7 @@ fn compare_with_references(
         metrics.insert(format!("{}_max_error", c.name), max);
         metrics.insert(
             format!("{}_rms_error", c.name),
-            (sum2 / data.len().max(1) as f64).sqrt(),
+            (sum2 / used.max(1) as f64).sqrt(),
         );
     }
     Ok(())
