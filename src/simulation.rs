@@ -217,11 +217,13 @@ pub fn load_mesh(case: &Case, comm: &SimpleCommunicator) -> Result<Mesh, SimErro
 }
 
 /// Sets the PETSc options of one solver (see the module doc for the precedence).
+/// `defaults` apply last, where nothing else set the option.
 pub fn configure_solver(
     case: &Case,
     field: &str,
     prefix: &str,
     variant: Option<&str>,
+    defaults: &[(String, Option<String>)],
 ) -> Result<(), LinalgError> {
     let set_if_absent = |name: &str, value: &Option<String>| -> Result<(), LinalgError> {
         if !linalg::options_has(name) {
@@ -248,8 +250,8 @@ pub fn configure_solver(
     for (k, val) in case.solver_options(field, prefix) {
         set_if_absent(&k, &val)?;
     }
-    for (k, val) in linalg::default_poisson_options(prefix) {
-        set_if_absent(&k, &val)?;
+    for (k, val) in defaults {
+        set_if_absent(k, val)?;
     }
     Ok(())
 }
@@ -362,6 +364,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         &p.field,
         &prefix,
         opts.variant.as_ref().map(|v| v.1.as_str()),
+        &linalg::poisson_options(&prefix),
     )?;
     let mut poisson = {
         let _t = timers.scope("setup");
@@ -670,41 +673,19 @@ fn solver_name(prefix: &str) -> String {
 /// pressure `p_` (CG + BoomerAMG, true-residual norm so that the continuity error is
 /// what the tolerance bounds).
 fn configure_flow_solvers(case: &Case) -> Result<(), SimError> {
-    let set_if_absent = |name: &str, value: &str| -> Result<(), LinalgError> {
-        if !linalg::options_has(name) {
-            linalg::options_insert(&[(name.to_string(), Some(value.to_string()))])?;
-        }
-        Ok(())
-    };
-    for (field, prefix) in [("U", "U_"), ("p", "p_")] {
-        for (k, val) in linalg::options_all()? {
-            let bare = k.trim_start_matches('-');
-            if ["ksp_", "pc_", "mat_", "mg_"]
-                .iter()
-                .any(|p| bare.starts_with(p))
-            {
-                let name = format!("-{prefix}{bare}");
-                if !linalg::options_has(&name) {
-                    linalg::options_insert(&[(name, val)])?;
-                }
-            }
-        }
-        for (k, val) in case.solver_options(field, prefix) {
-            if !linalg::options_has(&k) {
-                linalg::options_insert(&[(k, val)])?;
-            }
-        }
-    }
-    set_if_absent("-U_ksp_type", "bcgs")?;
-    set_if_absent("-U_pc_type", "bjacobi")?;
-    set_if_absent("-U_ksp_rtol", "1e-8")?;
-    set_if_absent("-p_ksp_norm_type", "unpreconditioned")?;
-    set_if_absent("-p_ksp_rtol", "1e-12")?;
-    for (k, val) in linalg::default_poisson_options("p_") {
-        if !linalg::options_has(&k) {
-            linalg::options_insert(&[(k, val)])?;
-        }
-    }
+    let opt = |k: &str, v: &str| (k.to_string(), Some(v.to_string()));
+    let u_defaults = [
+        opt("-U_ksp_type", "bcgs"),
+        opt("-U_pc_type", "bjacobi"),
+        opt("-U_ksp_rtol", "1e-8"),
+    ];
+    let mut p_defaults = vec![
+        opt("-p_ksp_norm_type", "unpreconditioned"),
+        opt("-p_ksp_rtol", "1e-12"),
+    ];
+    p_defaults.extend(linalg::poisson_options("p_"));
+    configure_solver(case, "U", "U_", None, &u_defaults)?;
+    configure_solver(case, "p", "p_", None, &p_defaults)?;
     Ok(())
 }
 
