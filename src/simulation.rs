@@ -332,17 +332,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         return run_flow(case, comm, opts);
     }
     let rank = comm.rank();
-    // Meshing a .geo is not part of the run's cost (it is cached across runs).
-    let msh = mesh_file(case, comm)?;
-    let t0 = Instant::now();
-    let cpu0 = process_cpu_seconds();
-    let mut timers = Timers::default();
-
-    let mesh = {
-        let _t = timers.scope("mesh");
-        load_distributed(case, &msh, comm)?
-    };
-    let quality = Quality::of(&mesh);
+    let (mesh, quality, mut timers, (t0, cpu0)) = start_run(case, comm)?;
     crate::log0!(
         rank,
         "meniscus: {} cells on {} rank(s), max non-orthogonality {:.1} deg",
@@ -474,15 +464,7 @@ fn run_flow(
         .flow
         .clone()
         .ok_or_else(|| SimError::Input("no [flow] section".into()))?;
-    let msh = mesh_file(case, comm)?;
-    let t0 = Instant::now();
-    let cpu0 = process_cpu_seconds();
-    let mut timers = Timers::default();
-    let mesh = {
-        let _t = timers.scope("mesh");
-        load_distributed(case, &msh, comm)?
-    };
-    let quality = Quality::of(&mesh);
+    let (mesh, quality, mut timers, (t0, cpu0)) = start_run(case, comm)?;
     configure_flow_solvers(case)?;
     let mut flow = {
         let _t = timers.scope("setup");
@@ -800,4 +782,21 @@ fn summarise(
         solvers,
         quality: serde_json::to_value(quality).ok(),
     }
+}
+
+/// Mesh, its quality, the timers and the (wall, CPU) start of a run.
+type RunStart = (Mesh, Quality, Timers, (Instant, f64));
+
+/// The common start of a run: mesh the `.geo` (not part of the run's cost; cached),
+/// then start the clocks, read and distribute the mesh and measure its quality.
+fn start_run(case: &Case, comm: &SimpleCommunicator) -> Result<RunStart, SimError> {
+    let msh = mesh_file(case, comm)?;
+    let started = (Instant::now(), process_cpu_seconds());
+    let mut timers = Timers::default();
+    let mesh = {
+        let _t = timers.scope("mesh");
+        load_distributed(case, &msh, comm)?
+    };
+    let quality = Quality::of(&mesh);
+    Ok((mesh, quality, timers, started))
 }

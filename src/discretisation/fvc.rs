@@ -198,28 +198,23 @@ pub fn laplacian_correction(
     grad: &[Vec3],
 ) -> Vec<f64> {
     let mut out = vec![0.0; mesh.n_owned];
-    for f in 0..mesh.n_faces() {
-        let p = mesh.owner[f];
-        let g_f = if f < mesh.n_internal {
-            let w = mesh.weight[f];
-            w * grad[p] + (1.0 - w) * grad[mesh.neighbour[f]]
-        } else {
-            if matches!(
-                phi.bcs[mesh.patch_of(f)],
-                crate::fields::BoundaryCondition::FixedValue
-            ) {
-                grad[p]
-            } else {
-                // Neumann faces carry the whole prescribed flux in the implicit part.
-                continue;
-            }
-        };
-        let c = gamma_f[f] * geom.correction[f].dot(&g_f);
+    for f in 0..mesh.n_internal {
+        let (p, q, w) = (mesh.owner[f], mesh.neighbour[f], mesh.weight[f]);
+        let c = gamma_f[f] * geom.correction[f].dot(&(w * grad[p] + (1.0 - w) * grad[q]));
         if p < mesh.n_owned {
             out[p] += c;
         }
-        if f < mesh.n_internal && mesh.neighbour[f] < mesh.n_owned {
-            out[mesh.neighbour[f]] -= c;
+        if q < mesh.n_owned {
+            out[q] -= c;
+        }
+    }
+    // Neumann faces carry their whole prescribed flux in the implicit part.
+    for (patch, bc) in mesh.patches.iter().zip(&phi.bcs) {
+        if matches!(bc, crate::fields::BoundaryCondition::FixedValue) {
+            for f in patch.faces() {
+                let p = mesh.owner[f];
+                out[p] += gamma_f[f] * geom.correction[f].dot(&grad[p]);
+            }
         }
     }
     out
