@@ -25,6 +25,7 @@ pub mod flow;
 pub mod io;
 pub mod linalg;
 pub mod mesh;
+pub mod particles;
 pub mod poisson;
 pub mod probe;
 pub mod simulation;

@@ -3,6 +3,7 @@
 //! Every run writes `summary.json` (cells, ranks, wall_s, cpu_s, effects, metrics,
 //! timings): `study`, `validate` and the benchmarks read it.
 
+pub mod particles;
 pub mod xdmf;
 
 use std::collections::BTreeMap;

@@ -1,0 +1,1 @@
+//! Particle output (placeholder, filled in on its branch).

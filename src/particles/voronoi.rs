@@ -1,0 +1,1 @@
+//! Voronoi local packing fraction (placeholder, filled in on its branch).
