@@ -60,7 +60,29 @@ pub enum Command {
         #[arg(last = true)]
         petsc: Vec<String>,
     },
+    /// Compare against an analytic or published result with its tolerance; report
+    /// error and cost (validation.json and a PNG per check).
+    Validate {
+        /// restitution, contact-duration, oblique-impact, energy, vdw-pp, vdw-pw,
+        /// packing-sc, packing-hcp, or dem (all of them).
+        name: String,
+        /// Output folder (default: out/validate-<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Shorter ladders (as in the test suite).
+        #[arg(long)]
+        quick: bool,
+        /// The cases folder (default: ./cases, else the source tree's).
+        #[arg(long)]
+        cases: Option<PathBuf>,
+        /// PETSc options, after `--`.
+        #[arg(last = true)]
+        petsc: Vec<String>,
+    },
 }
+
+/// Validations `meniscus validate` knows (see `meniscus::particles::validation`).
+pub const VALIDATIONS: &str = "restitution, contact-duration, oblique-impact, energy, vdw-pp, vdw-pw, packing-sc, packing-hcp, or dem (all)";
 
 impl Command {
     /// The PETSc options given after `--`.
@@ -68,7 +90,8 @@ impl Command {
         match self {
             Command::Run { petsc, .. }
             | Command::Check { petsc, .. }
-            | Command::Study { petsc, .. } => petsc,
+            | Command::Study { petsc, .. }
+            | Command::Validate { petsc, .. } => petsc,
         }
     }
 }

@@ -54,6 +54,47 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
             );
             log0!(rank, "meniscus: output in {}", out.display());
         }
+        Command::Check { case, params, .. } if Case::load(case)?.file.particles.is_some() => {
+            let case = with_params(Case::load(case)?, params);
+            let scene = meniscus::particles::run::scene(&case, world)?;
+            if rank == 0 {
+                let s = &scene.setup;
+                println!("case:      {}", case.path.display());
+                println!("effects:   {}", case.effects().join(", "));
+                println!(
+                    "particles: {} (radius {:.3e}..{:.3e} m)",
+                    scene.particles.len(),
+                    scene
+                        .particles
+                        .iter()
+                        .map(|p| p.radius)
+                        .fold(f64::INFINITY, f64::min),
+                    scene.particles.iter().map(|p| p.radius).fold(0.0, f64::max)
+                );
+                for m in &s.materials {
+                    println!(
+                        "material:  {:<12} rho {} E {:e} nu {}",
+                        m.name, m.density, m.youngs_modulus, m.poisson_ratio
+                    );
+                }
+                for w in &s.walls {
+                    println!(
+                        "wall:      {:<12} {}",
+                        w.name, s.materials[w.material as usize].name
+                    );
+                }
+                println!(
+                    "domain:    {:?} to {:?}, periodic {:?}",
+                    s.domain.lo.as_slice(),
+                    s.domain.hi.as_slice(),
+                    s.domain.periodic
+                );
+                println!("dt:        {:.4e} s ({})", s.dt, scene.dt_reason);
+                if let Some(w) = &scene.dt_warning {
+                    println!("WARNING:   {w}");
+                }
+            }
+        }
         Command::Check { case, params, .. } => {
             let case = with_params(Case::load(case)?, params);
             let report = simulation::check(&case, world)?;
@@ -106,6 +147,55 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
             });
             study::run(&case, world, *levels, &out)?;
             log0!(rank, "study: written to {}", out.display());
+        }
+        Command::Validate {
+            name,
+            out,
+            quick,
+            cases,
+            ..
+        } => {
+            use meniscus::particles::validation;
+            let names: Vec<&str> = if name == "dem" {
+                validation::NAMES.to_vec()
+            } else if validation::NAMES.contains(&name.as_str()) {
+                vec![name.as_str()]
+            } else {
+                return Err(SimError::Input(format!(
+                    "unknown validation `{name}` (known: {})",
+                    cli::VALIDATIONS
+                )));
+            };
+            let cases = cases.clone().unwrap_or_else(|| {
+                let here = std::path::PathBuf::from("cases");
+                if here.is_dir() {
+                    here
+                } else {
+                    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases")
+                }
+            });
+            let mut failed = Vec::new();
+            if rank == 0 {
+                for n in names {
+                    let dir = out
+                        .clone()
+                        .unwrap_or_else(|| {
+                            std::path::PathBuf::from("out").join(format!("validate-{name}"))
+                        })
+                        .join(n);
+                    let v = validation::run(n, &dir, &cases, *quick).map_err(SimError::Input)?;
+                    println!("{}", validation::table(&v));
+                    if !v.pass {
+                        failed.push(n.to_string());
+                    }
+                }
+            }
+            if !failed.is_empty() {
+                return Err(SimError::Validation(format!(
+                    "outside tolerance: {}",
+                    failed.join(", ")
+                )));
+            }
         }
     }
     Ok(())

@@ -91,6 +91,15 @@ pub enum SimError {
     /// XDMF/HDF5 output failed.
     #[error(transparent)]
     Output(#[from] crate::io::xdmf::IoError),
+    /// A DEM step failed (names the particle).
+    #[error(transparent)]
+    Dem(#[from] crate::particles::dem::DemError),
+    /// Writing particle output failed.
+    #[error("particle output: {0}")]
+    ParticleOutput(String),
+    /// A validation ended outside its tolerance.
+    #[error("validation: {0}")]
+    Validation(String),
 }
 
 impl SimError {
@@ -328,6 +337,9 @@ pub fn check(case: &Case, comm: &SimpleCommunicator) -> Result<CheckReport, SimE
 
 /// Runs a case: solve, write fields and `summary.json`. Collective.
 pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<Summary, SimError> {
+    if case.file.particles.is_some() {
+        return crate::particles::run::run(case, comm, opts);
+    }
     if case.flow.is_some() {
         return run_flow(case, comm, opts);
     }
@@ -676,8 +688,8 @@ fn load_distributed(case: &Case, msh: &Path, comm: &SimpleCommunicator) -> Resul
     let pairs: Vec<crate::mesh::periodic::PeriodicPair> = case
         .file
         .mesh
-        .periodic
         .iter()
+        .flat_map(|m| m.periodic.iter())
         .map(|[a, b]| crate::mesh::periodic::PeriodicPair::new(a, b))
         .collect();
     Ok(Mesh::read_periodic(msh, comm, &pairs)?)

@@ -288,14 +288,23 @@ fn font_file() -> Option<PathBuf> {
     .find(|p| p.is_file())
 }
 
+/// Registers the TrueType font plotters draws text with (once per process).
+pub fn register_font() -> Result<(), String> {
+    static DONE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    DONE.get_or_init(|| {
+        let font = font_file().ok_or("no TrueType font found (install fonts-dejavu-core)")?;
+        let bytes = std::fs::read(&font).map_err(|e| e.to_string())?;
+        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+        plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, bytes)
+            .map_err(|_| "cannot load font".to_string())
+    })
+    .clone()
+}
+
 /// Log–log plot of the error metrics against wall time and against cells.
 pub fn plot(study: &Study, path: &Path) -> Result<(), String> {
     use plotters::prelude::*;
-    let font = font_file().ok_or("no TrueType font found (install fonts-dejavu-core)")?;
-    let bytes = std::fs::read(&font).map_err(|e| e.to_string())?;
-    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-    plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
-        .map_err(|_| "cannot load font".to_string())?;
+    register_font()?;
 
     let metrics: Vec<&String> = study
         .levels

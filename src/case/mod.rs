@@ -280,8 +280,9 @@ fn default_outer() -> Spanned<i64> {
 pub struct TimeSection {
     /// End time [s], > 0.
     pub end_time: Spanned<f64>,
-    /// Time step [s], > 0 (the initial one when `max_courant` is set).
-    pub dt: Spanned<f64>,
+    /// Time step [s], > 0 (the initial one when `max_courant` is set). Required with
+    /// `[flow]`; particle-only cases take theirs from `[particles]`.
+    pub dt: Option<Spanned<f64>>,
     /// Adapt dt to keep the Courant number below this (0 < Co ≤ 10).
     pub max_courant: Option<Spanned<f64>>,
     /// Largest step when adapting [s] (default: 10 dt).
@@ -354,8 +355,8 @@ pub struct CaseFile {
     /// Free text.
     #[serde(default)]
     pub description: String,
-    /// The mesh.
-    pub mesh: MeshSection,
+    /// The mesh (flow and Poisson cases; optional for particle-only cases).
+    pub mesh: Option<MeshSection>,
     /// The Poisson effect.
     pub poisson: Option<PoissonSection>,
     /// Incompressible flow.
@@ -378,6 +379,8 @@ pub struct CaseFile {
     /// Comparisons with reference curves, reported as metrics.
     #[serde(default)]
     pub compare: Vec<crate::probe::CompareSection>,
+    /// The DEM particles (the effect exists only with this section).
+    pub particles: Option<crate::particles::config::ParticlesSection>,
 }
 
 /// A validated case, ready to build a simulation from.
@@ -501,30 +504,49 @@ impl Case {
                 message,
             };
 
-        let mesh_name = parsed.mesh.file.get_ref();
-        if mesh_name.is_empty() {
-            return Err(invalid(
-                parsed.mesh.file.span(),
-                "mesh.file",
-                "must name a .msh or .geo file".into(),
-            ));
-        }
-        let mesh_file = dir.join(mesh_name);
-        if !mesh_file.is_file() {
-            return Err(invalid(
-                parsed.mesh.file.span(),
-                "mesh.file",
-                format!("mesh file {} does not exist", mesh_file.display()),
-            ));
-        }
-        let ext = mesh_file.extension().and_then(|e| e.to_str()).unwrap_or("");
-        if ext != "msh" && ext != "geo" {
-            return Err(invalid(
-                parsed.mesh.file.span(),
-                "mesh.file",
-                format!("{} is neither .msh nor .geo", mesh_file.display()),
-            ));
-        }
+        let (mesh_file, ext) = match &parsed.mesh {
+            None => {
+                if parsed.poisson.is_some() || parsed.flow.is_some() {
+                    return Err(invalid(
+                        0..0,
+                        "mesh",
+                        "[poisson] and [flow] need a [mesh] section".into(),
+                    ));
+                }
+                (PathBuf::new(), String::new())
+            }
+            Some(mesh) => {
+                let mesh_name = mesh.file.get_ref();
+                if mesh_name.is_empty() {
+                    return Err(invalid(
+                        mesh.file.span(),
+                        "mesh.file",
+                        "must name a .msh or .geo file".into(),
+                    ));
+                }
+                let mesh_file = dir.join(mesh_name);
+                if !mesh_file.is_file() {
+                    return Err(invalid(
+                        mesh.file.span(),
+                        "mesh.file",
+                        format!("mesh file {} does not exist", mesh_file.display()),
+                    ));
+                }
+                let ext = mesh_file
+                    .extension()
+                    .and_then(|e| e.to_str())
+                    .unwrap_or("")
+                    .to_string();
+                if ext != "msh" && ext != "geo" {
+                    return Err(invalid(
+                        mesh.file.span(),
+                        "mesh.file",
+                        format!("{} is neither .msh nor .geo", mesh_file.display()),
+                    ));
+                }
+                (mesh_file, ext)
+            }
+        };
 
         let poisson = match &parsed.poisson {
             None => None,
@@ -610,11 +632,12 @@ impl Case {
                     "[flow] needs a [time] section".into(),
                 ))
             }
+            (None, Some(_)) if parsed.particles.is_some() => None,
             (None, Some(_)) => {
                 return Err(invalid(
                     0..0,
                     "time",
-                    "[time] without a transient effect ([flow])".into(),
+                    "[time] without a transient effect ([flow] or [particles])".into(),
                 ))
             }
             (Some(fl), Some(tm)) => {
@@ -642,7 +665,10 @@ impl Case {
                 let density = positive(&fl.density, "flow.density")?;
                 let viscosity = positive(&fl.viscosity, "flow.viscosity")?;
                 let end_time = positive(&tm.end_time, "time.end_time")?;
-                let dt = positive(&tm.dt, "time.dt")?;
+                let dt = match &tm.dt {
+                    Some(dt) => positive(dt, "time.dt")?,
+                    None => return Err(invalid(0..0, "time.dt", "is required with [flow]".into())),
+                };
                 let max_courant = match &tm.max_courant {
                     None => None,
                     Some(c) => {
@@ -712,12 +738,33 @@ impl Case {
                 })
             }
         };
+        if parsed.particles.is_some() {
+            if poisson.is_some() || flow.is_some() {
+                return Err(invalid(
+                    0..0,
+                    "particles",
+                    "particles with [poisson] or [flow] need the coupling (not yet available): run the DEM on its own".into(),
+                ));
+            }
+            match &parsed.time {
+                Some(t) if *t.end_time.get_ref() > 0.0 => {}
+                _ => {
+                    return Err(invalid(
+                        0..0,
+                        "time.end_time",
+                        "a [particles] case needs [time] end_time > 0".into(),
+                    ))
+                }
+            }
+        }
         match (poisson.is_some(), flow.is_some()) {
+            (false, false) if parsed.particles.is_some() => {}
             (false, false) => {
                 return Err(invalid(
                     0..0,
                     "poisson",
-                    "the case enables no effect: add a [poisson] or [flow] section".into(),
+                    "the case enables no effect: add a [poisson], [flow] or [particles] section"
+                        .into(),
                 ))
             }
             (true, true) => {
@@ -859,7 +906,11 @@ impl Case {
         Ok(Case {
             path: path.to_path_buf(),
             text: text.to_string(),
-            mesh_parameters: parsed.mesh.parameters.clone(),
+            mesh_parameters: parsed
+                .mesh
+                .as_ref()
+                .map(|m| m.parameters.clone())
+                .unwrap_or_default(),
             file: parsed,
             mesh_file,
             poisson,
@@ -875,6 +926,12 @@ impl Case {
         }
         if self.flow.is_some() {
             e.push("flow");
+        }
+        if let Some(p) = &self.file.particles {
+            e.push("particles");
+            if p.van_der_waals.is_some() {
+                e.push("van_der_waals");
+            }
         }
         e
     }
