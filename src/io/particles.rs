@@ -180,6 +180,29 @@ struct FrameMeta {
 }
 
 /// The open `particles.h5` and the frames the `.xdmf` describes.
+/// HDF5 opens its files without close-on-exec: a subprocess started while the file is
+/// open (gmsh, say) would inherit the descriptor and, with it, HDF5's lock on the file,
+/// so the file could not be opened again until that subprocess ended. Marks the
+/// descriptor close-on-exec (sec2 driver; a no-op if the handle is unavailable).
+fn close_on_exec(file: &hdf5::File) {
+    let id = file.id();
+    let mut handle: *mut std::ffi::c_void = std::ptr::null_mut();
+    let status = hdf5::sync::sync(|| {
+        // SAFETY: a valid open file id and an out-pointer to a local.
+        unsafe { hdf5_sys::h5f::H5Fget_vfd_handle(id, hdf5_sys::h5p::H5P_DEFAULT, &mut handle) }
+    });
+    if status >= 0 && !handle.is_null() {
+        // SAFETY: for the sec2 driver the handle points to the int file descriptor.
+        unsafe {
+            let fd = *(handle as *const libc::c_int);
+            let flags = libc::fcntl(fd, libc::F_GETFD);
+            if flags >= 0 {
+                libc::fcntl(fd, libc::F_SETFD, flags | libc::FD_CLOEXEC);
+            }
+        }
+    }
+}
+
 struct H5Out {
     path: PathBuf,
     xdmf_path: PathBuf,
@@ -250,6 +273,7 @@ impl ParticleWriter {
             }
             let hdf = |action: &str| hdf5_error(&path, action);
             let file = hdf5::File::create(&path).map_err(hdf("creating the file"))?;
+            close_on_exec(&file);
             file.new_attr::<u32>()
                 .shape(())
                 .create("format_version")

@@ -506,7 +506,7 @@ mod tests {
         let dy = 3f64.sqrt() / 2.0 * 1e-3;
         let hi = Vec3::new(6e-3, 4.0 * dy, 1e-3);
         let hcp = lattice(
-            Lattice::HexagonalClosePacked,
+            Lattice::Hexagonal,
             Vec3::zeros(),
             hi,
             r,
