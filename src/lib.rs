@@ -18,6 +18,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod case;
+pub mod coupling;
 pub mod discretisation;
 pub mod expr;
 pub mod fields;

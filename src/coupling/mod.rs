@@ -1,0 +1,5 @@
+//! Resolved CFD–DEM coupling (paper sections 3.1–3.3): the void fraction of the cells
+//! covered by particles ([`void_fraction`]); the velocity correction and the fluid force
+//! on the particles follow.
+
+pub mod void_fraction;

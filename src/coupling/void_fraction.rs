@@ -1,0 +1,1 @@
+//! Void fraction (placeholder, filled in on its branch).
