@@ -941,6 +941,20 @@ impl Dem {
         Ok(())
     }
 
+    /// Advances one CFD step of length `dt_cfd` in $i_c$ DEM sub-steps (Eq. 50):
+    /// $i_c = \lceil \Delta t^{CFD} / \Delta t^{DEM}_{max} \rceil$, the DEM step made
+    /// $\Delta t^{CFD}/i_c$ (never larger than `dt_max`) so the two clocks stay together.
+    /// The external forces and torques ([`ParticleSet::f_ext`], [`ParticleSet::t_ext`])
+    /// set by the coupling before the call stay fixed over the sub-steps. Returns $i_c$.
+    pub fn advance_coupled(&mut self, dt_cfd: f64, dt_max: f64) -> Result<u64, DemError> {
+        let ic = ((dt_cfd / dt_max) * (1.0 - 1e-12)).ceil().max(1.0) as u64;
+        self.dt = dt_cfd / ic as f64;
+        for _ in 0..ic {
+            self.advance()?;
+        }
+        Ok(ic)
+    }
+
     /// Runs `steps` steps.
     pub fn run(&mut self, steps: u64) -> Result<(), DemError> {
         for _ in 0..steps {
@@ -1100,6 +1114,25 @@ mod tests {
             "{}",
             dem.particles.v[a].x
         );
+    }
+
+    #[test]
+    fn external_force_is_held_over_the_sub_steps() {
+        let mut dem = Dem::new(setup(1.0, 0.0, vec![], [false; 3]));
+        dem.add(&[ball(Vec3::new(0.01, 0.01, 0.01), Vec3::zeros())]);
+        let m = dem.particles.mass[0];
+        dem.particles.f_ext[0] = Vec3::new(2e-5, 0.0, 0.0);
+        dem.particles.t_ext[0] = Vec3::new(0.0, 0.0, 1e-9);
+        dem.invalidate();
+        let ic = dem.advance_coupled(1e-3, 3e-4).unwrap();
+        assert_eq!(ic, 4);
+        assert!((dem.dt - 2.5e-4).abs() < 1e-18 && (dem.time - 1e-3).abs() < 1e-15);
+        // Constant force: velocity Verlet is exact.
+        let a = 2e-5 / m;
+        assert!((dem.particles.v[0].x - a * 1e-3).abs() < 1e-12 * a);
+        assert!((dem.particles.x[0].x - 0.01 - 0.5 * a * 1e-6).abs() < 1e-12);
+        let alpha = 1e-9 / dem.particles.inertia[0];
+        assert!((dem.particles.w[0].z - alpha * 1e-3).abs() < 1e-12 * alpha);
     }
 
     #[test]
