@@ -2,4 +2,6 @@
 //! covered by particles ([`void_fraction`]); the velocity correction and the fluid force
 //! on the particles follow.
 
+pub mod resolved;
+pub mod run;
 pub mod void_fraction;

@@ -71,8 +71,8 @@ pub struct Flow {
     u_old2: Option<Vec<Vec3>>,
     phi_old: Vec<f64>,
     phi_old2: Option<Vec<f64>>,
-    bcs: FlowBoundaries,
-    geom: FaceGeometry,
+    pub(crate) bcs: FlowBoundaries,
+    pub(crate) geom: FaceGeometry,
     /// Least-squares gradients of the velocity components (Neumann on slip and outlets).
     lsq: fvc::LeastSquares,
     /// Least-squares gradient of the pressure (Neumann on every fixed-flux patch).

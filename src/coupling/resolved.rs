@@ -1,0 +1,348 @@
+//! The resolved (fictitious-domain) coupling step of paper section 3.2 and the fluid
+//! force on the particles of section 3.1.
+//!
+//! After the flow step has produced $\hat{\mathbf U}$ ignoring the particles:
+//! 1. impose the rigid-body velocity in the covered cells, weighted by the solid
+//!    fraction $\alpha_s = 1 - \epsilon_f$ (Hager's smooth representation):
+//!    $\tilde{\mathbf U} = \hat{\mathbf U} + \alpha_s(\mathbf U_i + \boldsymbol\omega_i\times
+//!    (\mathbf x - \mathbf x_i) - \hat{\mathbf U})$;
+//! 2. solve $\nabla^2\varphi_r = \nabla\cdot\tilde{\mathbf U}$ (Eq. 42, evaporation source
+//!    zero here) with the same face coefficients as the pressure Laplacian:
+//!    $\varphi_r$ has zero normal gradient on patches whose flux is fixed (walls, inlets)
+//!    and is zero on fixed-pressure patches;
+//! 3. $\mathbf U = \tilde{\mathbf U} - \nabla\varphi_r$ (Eq. 43), and the face flux
+//!    $\phi_f = \tilde\phi_f - \frac{|\mathbf S_f|^2}{\mathbf d\cdot\mathbf S_f}
+//!    (\varphi_N - \varphi_P)$, which is divergence free to the solver tolerance because
+//!    it uses the matrix's own coefficients;
+//! 4. $p = \hat p + \rho\varphi_r/\Delta t$ (Eq. 45).
+//!
+//! The fluid force and torque on particle $i$ (Eqs. 15–18, with the physical sign: the
+//! traction of the fluid on the body is $(-p\mathbf I + \boldsymbol\tau)\cdot\mathbf n$):
+//! $$ \mathbf F_i = \sum_c \alpha_{s,c}\,(-\nabla p + \mu\nabla^2\mathbf U)_c V_c, \qquad
+//!    \mathbf M_i = \sum_c \alpha_{s,c}\,(\mathbf x_c - \mathbf x_i)\times
+//!    (-\nabla p + \mu\nabla^2\mathbf U)_c V_c, $$
+//! summed over the owned cells of every rank. With gravity in the flow's momentum
+//! equation the hydrostatic part of $\nabla p$ is the buoyancy, so the DEM must not add
+//! its own (`fluid_density = 0`).
+
+use crate::discretisation::fv_matrix::Assembler;
+use crate::discretisation::{fvc, fvm, FvMatrix};
+use crate::fields::{BoundaryCondition, ScalarField};
+use crate::flow::Flow;
+use crate::linalg::{Ksp, PVec};
+use crate::mesh::{Mesh, Vec3};
+use crate::simulation::SimError;
+
+use super::void_fraction::VoidFraction;
+
+/// The velocity-correction solver of Eq. 42 (options prefix `phi_r_`).
+pub struct Projection {
+    /// The assembled matrix (held for the solver's lifetime).
+    _asm: Assembler,
+    ksp: Ksp,
+    b: PVec,
+    x: PVec,
+    matrix: FvMatrix,
+    /// The velocity potential $\varphi_r$ of the last correction.
+    pub phi_r: ScalarField,
+}
+
+/// What one correction did.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ProjectionReport {
+    /// Krylov iterations of the $\varphi_r$ solve.
+    pub iterations: i32,
+    /// Relative continuity error of the corrected flux.
+    pub continuity: f64,
+    /// Cells whose velocity was imposed (this rank).
+    pub covered_cells: usize,
+}
+
+impl Projection {
+    /// Builds the $\varphi_r$ matrix (constant on a static mesh) and its solver; the
+    /// caller has set the `phi_r_` options (e.g. `simulation::configure_solver`).
+    pub fn new(mesh: &Mesh, flow: &Flow) -> Result<Projection, SimError> {
+        let bcs: Vec<BoundaryCondition> = (0..mesh.patches.len())
+            .map(|i| {
+                if flow.bcs.flux_fixed(i) {
+                    BoundaryCondition::ZeroGradient
+                } else {
+                    BoundaryCondition::FixedValue
+                }
+            })
+            .collect();
+        let phi_r = ScalarField::new("phi_r", mesh, bcs);
+        let ones_f = vec![1.0; mesh.n_faces()];
+        let matrix = fvm::laplacian(mesh, &flow.geom, &ones_f, &phi_r);
+        let solver = |e| SimError::Solver {
+            stage: "coupling: velocity correction setup".into(),
+            source: e,
+        };
+        let mut asm = Assembler::new(mesh).map_err(solver)?;
+        if !flow.bcs.pressure_fixed {
+            asm.mat.set_constant_nullspace().map_err(solver)?;
+        }
+        asm.assemble(mesh, &matrix).map_err(solver)?;
+        let mut ksp = Ksp::new(&mesh.comm, "phi_r_").map_err(solver)?;
+        ksp.set_operators(&asm.mat).map_err(solver)?;
+        ksp.set_from_options().map_err(solver)?;
+        ksp.set_reuse_preconditioner(true).map_err(solver)?;
+        let b = PVec::new(&mesh.comm, mesh.n_owned, Some(mesh.n_global)).map_err(solver)?;
+        let x = PVec::new(&mesh.comm, mesh.n_owned, Some(mesh.n_global)).map_err(solver)?;
+        Ok(Projection {
+            _asm: asm,
+            ksp,
+            b,
+            x,
+            matrix,
+            phi_r,
+        })
+    }
+
+    /// Imposes the particle velocities and corrects `flow` (Eqs. 42–45). `rigid(i, x)`
+    /// is the velocity of particle `i` at point `x`. Collective.
+    pub fn correct(
+        &mut self,
+        mesh: &Mesh,
+        flow: &mut Flow,
+        vf: &VoidFraction,
+        rigid: &dyn Fn(usize, &Vec3) -> Vec3,
+        dt: f64,
+        step: usize,
+    ) -> Result<ProjectionReport, SimError> {
+        let n = mesh.n_local();
+        let mut du = vec![Vec3::zeros(); n];
+        let mut covered = 0;
+        for c in 0..n {
+            let a = vf.solid[c];
+            let owner = vf.owner_particle[c];
+            if a > 0.0 && owner != u32::MAX {
+                let target = rigid(owner as usize, &mesh.cell_centre[c]);
+                du[c] = a * (target - flow.u.values[c]);
+                if c < mesh.n_owned {
+                    covered += 1;
+                }
+            }
+        }
+        // Fluxes of the imposed field.
+        let mut phi = flow.phi.clone();
+        for f in 0..mesh.n_internal {
+            let (p, q, w) = (mesh.owner[f], mesh.neighbour[f], mesh.weight[f]);
+            if du[p] != Vec3::zeros() || du[q] != Vec3::zeros() {
+                phi[f] += (w * du[p] + (1.0 - w) * du[q]).dot(&mesh.face_area[f]);
+            }
+        }
+        for (i, patch) in mesh.patches.iter().enumerate() {
+            if flow.bcs.flux_fixed(i) {
+                continue;
+            }
+            for f in patch.faces() {
+                phi[f] += du[mesh.owner[f]].dot(&mesh.face_area[f]);
+            }
+        }
+        for c in 0..n {
+            flow.u.values[c] += du[c];
+        }
+        // Eq. 42 in the SPD form: A φ = -∇·φ̃ V.
+        let div = fvc::div(mesh, &phi);
+        let mut rhs: Vec<f64> = (0..mesh.n_owned)
+            .map(|c| self.matrix.source[c] - div[c] * mesh.cell_volume[c])
+            .collect();
+        if !flow.bcs.pressure_fixed {
+            let mean = mesh.sum(rhs.iter().sum()) / mesh.n_global as f64;
+            for r in rhs.iter_mut() {
+                *r -= mean;
+            }
+        }
+        let fail = |e| SimError::Solver {
+            stage: format!("step {step}: coupling velocity correction (phi_r)"),
+            source: e,
+        };
+        self.b.copy_from_local(&rhs).map_err(fail)?;
+        self.x
+            .copy_from_local(&vec![0.0; mesh.n_owned])
+            .map_err(fail)?;
+        let stats = self.ksp.solve(&self.b, &mut self.x).map_err(fail)?;
+        self.x
+            .copy_to_local(&mut self.phi_r.values[..mesh.n_owned])
+            .map_err(fail)?;
+        self.phi_r.exchange(mesh);
+        self.phi_r.update_boundary(mesh);
+        // Eq. 43 on faces (the matrix's coefficients) and cells.
+        let a_f = &flow.geom.delta_coeff_area;
+        let r = &self.phi_r.values;
+        for f in 0..mesh.n_internal {
+            phi[f] -= a_f[f] * (r[mesh.neighbour[f]] - r[mesh.owner[f]]);
+        }
+        for (i, patch) in mesh.patches.iter().enumerate() {
+            if flow.bcs.flux_fixed(i) {
+                continue;
+            }
+            for f in patch.faces() {
+                let b = self.phi_r.boundary[f - mesh.n_internal];
+                phi[f] -= a_f[f] * (b - r[mesh.owner[f]]);
+            }
+        }
+        flow.phi = phi;
+        let grad = fvc::grad_gauss(mesh, &self.phi_r);
+        for c in 0..mesh.n_owned {
+            flow.u.values[c] -= grad[c];
+        }
+        flow.u.exchange(mesh);
+        let mut boundary = std::mem::take(&mut flow.u.boundary);
+        flow.bcs
+            .update_velocity(mesh, &flow.u.values, &mut boundary);
+        flow.u.boundary = boundary;
+        // Eq. 45.
+        let rho = flow.settings.density;
+        for c in 0..mesh.n_owned {
+            flow.p.values[c] += rho * self.phi_r.values[c] / dt;
+        }
+        flow.p.exchange(mesh);
+        flow.p.update_boundary(mesh);
+        Ok(ProjectionReport {
+            iterations: stats.iterations,
+            continuity: flow.continuity_error(mesh),
+            covered_cells: covered,
+        })
+    }
+}
+
+/// Fluid force and torque on each of `centres.len()` particles (Eqs. 16, 18 with the
+/// physical sign), summed over all ranks. Collective.
+pub fn fluid_forces(
+    mesh: &Mesh,
+    flow: &Flow,
+    vf: &VoidFraction,
+    centres: &[Vec3],
+) -> (Vec<Vec3>, Vec<Vec3>) {
+    let np = centres.len();
+    let grad_p = fvc::grad_gauss(mesh, &flow.p);
+    let lap = vector_laplacian(mesh, flow);
+    let mu = flow.settings.viscosity;
+    let mut acc = vec![0.0; 6 * np];
+    for c in 0..mesh.n_owned {
+        let a = vf.solid[c];
+        let i = vf.owner_particle[c];
+        if a <= 0.0 || i == u32::MAX {
+            continue;
+        }
+        let i = i as usize;
+        let f = a * mesh.cell_volume[c] * (-grad_p[c] + mu * lap[c]);
+        let m = (mesh.cell_centre[c] - centres[i]).cross(&f);
+        for k in 0..3 {
+            acc[6 * i + k] += f[k];
+            acc[6 * i + 3 + k] += m[k];
+        }
+    }
+    let mut total = vec![0.0; 6 * np];
+    {
+        use mpi::collective::SystemOperation;
+        use mpi::traits::CommunicatorCollectives;
+        mesh.comm
+            .all_reduce_into(&acc[..], &mut total[..], SystemOperation::sum());
+    }
+    let force = (0..np)
+        .map(|i| Vec3::new(total[6 * i], total[6 * i + 1], total[6 * i + 2]))
+        .collect();
+    let torque = (0..np)
+        .map(|i| Vec3::new(total[6 * i + 3], total[6 * i + 4], total[6 * i + 5]))
+        .collect();
+    (force, torque)
+}
+
+/// $\nabla^2\mathbf U$ per owned cell: $\frac1V\sum_f \frac{|\mathbf S_f|^2}{\mathbf d\cdot
+/// \mathbf S_f}(\mathbf U_N - \mathbf U_P)$, boundary faces against the boundary values
+/// (orthogonal part only).
+fn vector_laplacian(mesh: &Mesh, flow: &Flow) -> Vec<Vec3> {
+    let u = &flow.u.values;
+    let a = &flow.geom.delta_coeff_area;
+    let mut out = vec![Vec3::zeros(); mesh.n_local()];
+    for f in 0..mesh.n_internal {
+        let (p, q) = (mesh.owner[f], mesh.neighbour[f]);
+        let d = a[f] * (u[q] - u[p]);
+        out[p] += d;
+        out[q] -= d;
+    }
+    for f in mesh.n_internal..mesh.n_faces() {
+        let p = mesh.owner[f];
+        out[p] += a[f] * (flow.u.boundary[f - mesh.n_internal] - u[p]);
+    }
+    for c in 0..mesh.n_owned {
+        out[c] /= mesh.cell_volume[c];
+    }
+    out.truncate(mesh.n_owned);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::case::Case;
+    use crate::linalg::session::test_session;
+
+    /// Helmholtz–Hodge projection of a uniform velocity U inside a small sphere (zero
+    /// outside) in a closed box: potential theory (the uniformly polarised sphere) gives
+    /// the divergence-free part inside as exactly 2/3 U in unbounded space; the corrected
+    /// flux must be divergence free to the solver tolerance.
+    #[test]
+    fn projection_of_a_moving_sphere_is_two_thirds_and_divergence_free() {
+        let s = test_session();
+        let dir = std::env::temp_dir().join(format!("meniscus-proj-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let text = format!(
+            r#"
+[mesh]
+file = "{}"
+parameters = {{ N = 24 }}
+[flow]
+density = 1000.0
+viscosity = 1e-3
+[time]
+end_time = 1e-3
+dt = 1e-3
+[boundary."*"]
+type = "wall"
+"#,
+            root.join("meshes/hex_box.geo").display()
+        );
+        let case = Case::from_str(&dir.join("case.toml"), &text).unwrap();
+        let mesh = crate::simulation::load_mesh(&case, s.world()).unwrap();
+        crate::linalg::options_insert(&crate::linalg::poisson_options("phi_r_")).unwrap();
+        let mut flow = Flow::new(&mesh, &case).unwrap();
+        let mut proj = Projection::new(&mesh, &flow).unwrap();
+        let centre = Vec3::new(0.5, 0.5, 0.5);
+        let r = 0.15;
+        let n = mesh.n_local();
+        let mut vf = VoidFraction::new(&mesh);
+        for c in 0..n {
+            if (mesh.cell_centre[c] - centre).norm() < r {
+                vf.solid[c] = 1.0;
+                vf.eps[c] = 0.0;
+                vf.owner_particle[c] = 0;
+            }
+        }
+        let u = Vec3::new(1.0, 0.0, 0.0);
+        let report = proj
+            .correct(&mesh, &mut flow, &vf, &|_, _| u, 1e-3, 1)
+            .unwrap();
+        assert!(report.continuity < 1e-8, "continuity {}", report.continuity);
+        let (mut sum, mut count) = (Vec3::zeros(), 0.0);
+        for c in 0..mesh.n_owned {
+            // Cells well inside (the stair-step surface blurs the outermost layer).
+            if (mesh.cell_centre[c] - centre).norm() < 0.6 * r {
+                sum += flow.u.values[c];
+                count += 1.0;
+            }
+        }
+        let mean = mesh.sum(sum.x) / mesh.sum(count);
+        eprintln!("interior velocity {mean}, continuity {}", report.continuity);
+        assert!(
+            (mean - 2.0 / 3.0).abs() < 0.03,
+            "interior velocity {mean} vs 2/3"
+        );
+        let side = mesh.sum(sum.y.abs() + sum.z.abs()) / mesh.sum(count);
+        assert!(side < 1e-3, "transverse velocity {side}");
+    }
+}
