@@ -337,6 +337,9 @@ pub fn check(case: &Case, comm: &SimpleCommunicator) -> Result<CheckReport, SimE
 
 /// Runs a case: solve, write fields and `summary.json`. Collective.
 pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<Summary, SimError> {
+    if case.file.coupling.is_some() {
+        return crate::coupling::run::run(case, comm, opts);
+    }
     if case.file.particles.is_some() {
         return crate::particles::run::run(case, comm, opts);
     }
@@ -452,7 +455,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     Ok(summary)
 }
 
-fn create_out(out: &Path, comm: &SimpleCommunicator) -> Result<(), SimError> {
+pub(crate) fn create_out(out: &Path, comm: &SimpleCommunicator) -> Result<(), SimError> {
     if comm.rank() == 0 {
         std::fs::create_dir_all(out).map_err(|source| SimError::Io {
             path: out.display().to_string(),
@@ -666,7 +669,7 @@ fn solver_name(prefix: &str) -> String {
 /// PETSc options of the flow solvers: momentum `U_` (BiCGStab + block Jacobi/ILU),
 /// pressure `p_` (CG + BoomerAMG, true-residual norm so that the continuity error is
 /// what the tolerance bounds).
-fn configure_flow_solvers(case: &Case) -> Result<(), SimError> {
+pub(crate) fn configure_flow_solvers(case: &Case) -> Result<(), SimError> {
     let opt = |k: &str, v: &str| (k.to_string(), Some(v.to_string()));
     let u_defaults = [
         opt("-U_ksp_type", "bcgs"),
@@ -797,11 +800,11 @@ fn summarise(
 }
 
 /// Mesh, its quality, the timers and the (wall, CPU) start of a run.
-type RunStart = (Mesh, Quality, Timers, (Instant, f64));
+pub(crate) type RunStart = (Mesh, Quality, Timers, (Instant, f64));
 
 /// The common start of a run: mesh the `.geo` (not part of the run's cost; cached),
 /// then start the clocks, read and distribute the mesh and measure its quality.
-fn start_run(case: &Case, comm: &SimpleCommunicator) -> Result<RunStart, SimError> {
+pub(crate) fn start_run(case: &Case, comm: &SimpleCommunicator) -> Result<RunStart, SimError> {
     let msh = mesh_file(case, comm)?;
     let started = (Instant::now(), process_cpu_seconds());
     let mut timers = Timers::default();

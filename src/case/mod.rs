@@ -381,6 +381,16 @@ pub struct CaseFile {
     pub compare: Vec<crate::probe::CompareSection>,
     /// The DEM particles (the effect exists only with this section).
     pub particles: Option<crate::particles::config::ParticlesSection>,
+    /// Resolved CFD–DEM coupling of `[flow]` and `[particles]`.
+    pub coupling: Option<CouplingSection>,
+}
+
+/// `[coupling]`: resolved CFD–DEM (paper sections 3.1–3.3).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CouplingSection {
+    /// DEM sub-steps per CFD step $i_c$ (Eq. 50); default: as many as the DEM step needs.
+    pub interval: Option<u64>,
 }
 
 /// A validated case, ready to build a simulation from.
@@ -738,12 +748,47 @@ impl Case {
                 })
             }
         };
-        if parsed.particles.is_some() {
-            if poisson.is_some() || flow.is_some() {
+        if parsed.coupling.is_some() && (parsed.particles.is_none() || flow.is_none()) {
+            return Err(invalid(
+                0..0,
+                "coupling",
+                "[coupling] needs both [flow] and [particles]".into(),
+            ));
+        }
+        if let Some(c) = &parsed.coupling {
+            if c.interval == Some(0) {
+                return Err(invalid(0..0, "coupling.interval", "must be >= 1".into()));
+            }
+        }
+        if let (Some(p), Some(f)) = (&parsed.particles, &flow) {
+            if parsed.coupling.is_none() {
+                return Err(invalid(
+                    0..0,
+                    "coupling",
+                    "[flow] with [particles] needs a [coupling] section".into(),
+                ));
+            }
+            if p.fluid_density != 0.0 {
+                return Err(invalid(
+                    0..0,
+                    "particles.fluid_density",
+                    "must be 0 with [coupling]: the flow's pressure gives the buoyancy".into(),
+                ));
+            }
+            if p.gravity != f.gravity {
+                return Err(invalid(
+                    0..0,
+                    "particles.gravity",
+                    format!("{:?} differs from flow.gravity {:?}", p.gravity, f.gravity),
+                ));
+            }
+        }
+        if parsed.particles.is_some() && parsed.coupling.is_none() {
+            if poisson.is_some() {
                 return Err(invalid(
                     0..0,
                     "particles",
-                    "particles with [poisson] or [flow] need the coupling (not yet available): run the DEM on its own".into(),
+                    "particles cannot be combined with [poisson]".into(),
                 ));
             }
             match &parsed.time {
@@ -926,6 +971,9 @@ impl Case {
         }
         if self.flow.is_some() {
             e.push("flow");
+        }
+        if self.file.coupling.is_some() {
+            e.push("coupling");
         }
         if let Some(p) = &self.file.particles {
             e.push("particles");

@@ -1,0 +1,276 @@
+//! A coupled run (`[flow]` + `[particles]` + `[coupling]`): the time loop of paper
+//! Fig. 5, one CFD step at a time:
+//!
+//! ```text
+//! flow step             Û, p̂ ignoring the particles (PIMPLE)
+//! void fraction         ε_f of every cell from the particle positions
+//! correction            impose U_i + ω_i × r in the covered cells, Eq. 42, U = Ũ − ∇φ_r, p = p̂ + ρφ_r/Δt
+//! fluid force           F_i, M_i (Eqs. 16, 18) → the particles' external force and torque
+//! DEM                   i_c sub-steps (Eq. 50) with that force held; contacts active
+//! output                fields (U, p, ε_f) and particle frames
+//! ```
+//!
+//! The particles are replicated on every rank (see [`crate::particles::dem`]); the fluid
+//! force is summed over the ranks, so every rank advances the same particles.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use mpi::topology::{Communicator, SimpleCommunicator};
+
+use super::resolved::{fluid_forces, Projection};
+use super::void_fraction::{void_fraction, CellIndex, VoidFraction};
+use crate::case::Case;
+use crate::io::particles::{ParticleFrame, ParticleWriter};
+use crate::io::xdmf::XdmfWriter;
+use crate::io::Summary;
+use crate::mesh::Vec3;
+use crate::particles::dem::Dem;
+use crate::simulation::{default_out_dir, RunOptions, SimError};
+use crate::timers::process_cpu_seconds;
+
+/// Runs a coupled case. Collective.
+pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<Summary, SimError> {
+    let rank = comm.rank();
+    let settings = case
+        .flow
+        .clone()
+        .ok_or_else(|| SimError::Input("no [flow] section".into()))?;
+    let coupling = case
+        .file
+        .coupling
+        .clone()
+        .ok_or_else(|| SimError::Input("no [coupling] section".into()))?;
+    let (mesh, _quality, mut timers, (t0, cpu0)) = crate::simulation::start_run(case, comm)?;
+    crate::simulation::configure_flow_solvers(case)?;
+    crate::simulation::configure_solver(
+        case,
+        "phi_r",
+        "phi_r_",
+        None,
+        &crate::linalg::poisson_options("phi_r_"),
+    )?;
+    let scene = crate::particles::run::scene(case, comm)?;
+    if let Some(w) = &scene.dt_warning {
+        crate::log0!(rank, "meniscus: WARNING: {w}");
+    }
+    let mut flow = {
+        let _t = timers.scope("setup");
+        crate::flow::Flow::new(&mesh, case)?
+    };
+    let mut projection = Projection::new(&mesh, &flow)?;
+    let index = {
+        let _t = timers.scope("setup");
+        CellIndex::new(&mesh)
+    };
+    let output = scene.output.clone();
+    let dem_dt_max = scene.setup.dt;
+    let mut dem = Dem::new(scene.setup);
+    dem.add(&scene.particles);
+    let mut vf = VoidFraction::new(&mesh);
+    crate::log0!(
+        rank,
+        "meniscus: coupled run, {} cells on {} rank(s), {} particles, CFD dt {:.3e} s, DEM dt <= {:.3e} s",
+        mesh.n_global,
+        mesh.size(),
+        dem.particles.len(),
+        settings.dt,
+        dem_dt_max
+    );
+
+    let out = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out_dir(&case.path));
+    let write_fields = opts.write_fields.unwrap_or(case.file.output.fields);
+    crate::simulation::create_out(&out, comm)?;
+    let mut fields = if write_fields {
+        Some(XdmfWriter::create(&mesh, &out, "fields")?)
+    } else {
+        None
+    };
+    let mut particles_out = if rank == 0 && write_fields && (output.csv || output.xdmf) {
+        Some(
+            ParticleWriter::create(&out, output.csv, output.xdmf)
+                .map_err(|e| SimError::ParticleOutput(e.to_string()))?,
+        )
+    } else {
+        None
+    };
+    let update_vf = |dem: &Dem, vf: &mut VoidFraction| -> Result<(), SimError> {
+        void_fraction(&mesh, &index, &dem.particles.x, &dem.particles.radius, vf)
+            .map_err(|e| SimError::Input(format!("void fraction: {e}")))?;
+        vf.exchange_ghosts(&mesh);
+        Ok(())
+    };
+    update_vf(&dem, &mut vf)?;
+    dem.compute_forces()?;
+    let write = |fields: &mut Option<XdmfWriter>,
+                 particles_out: &mut Option<ParticleWriter>,
+                 flow: &crate::flow::Flow,
+                 dem: &Dem,
+                 vf: &VoidFraction,
+                 t: f64|
+     -> Result<(), SimError> {
+        if let Some(w) = fields.as_mut() {
+            let u = flow.u.values[..mesh.n_owned].to_vec();
+            let p = flow.p.values[..mesh.n_owned].to_vec();
+            let eps = vf.eps[..mesh.n_owned].to_vec();
+            w.write(t, &[("p", &p), ("voidfraction", &eps)], &[("U", &u)])?;
+        }
+        if let Some(w) = particles_out.as_mut() {
+            let p = &dem.particles;
+            w.write(&ParticleFrame {
+                step: dem.step,
+                time: t,
+                id: &p.id,
+                radius: &p.radius,
+                material: &p.material,
+                position: &p.x,
+                velocity: &p.v,
+                omega: &p.w,
+                force: &p.f,
+                scalars: &[],
+            })
+            .map_err(|e| SimError::ParticleOutput(e.to_string()))?;
+        }
+        Ok(())
+    };
+    write(&mut fields, &mut particles_out, &flow, &dem, &vf, 0.0)?;
+
+    let mut t = 0.0;
+    let mut dt = settings.dt;
+    let interval = settings.write_interval.unwrap_or(settings.end_time);
+    let mut next_write = interval.min(settings.end_time);
+    let (mut max_cont, mut phi_its, mut substeps) = (0.0f64, 0i64, 0u64);
+    let loop_start = Instant::now();
+    let mut last_log = Instant::now();
+    let mut dem_s = 0.0;
+    let mut steps = 0usize;
+    let result: Result<(), SimError> = (|| {
+        while t < settings.end_time * (1.0 - 1e-12) {
+            let (step_dt, why) =
+                crate::step::choose_dt(&flow, &mesh, &settings, dt, next_write - t);
+            let report = crate::step::advance(&mut flow, &mesh, step_dt, &mut timers)?;
+            {
+                let _t = timers.scope("void fraction");
+                update_vf(&dem, &mut vf)?;
+            }
+            let p = &dem.particles;
+            let (x, v, w) = (p.x.clone(), p.v.clone(), p.w.clone());
+            let rigid = |i: usize, at: &Vec3| v[i] + w[i].cross(&(at - x[i]));
+            let pr = {
+                let _t = timers.scope("coupling correction");
+                projection.correct(&mesh, &mut flow, &vf, &rigid, step_dt, steps + 1)?
+            };
+            phi_its += pr.iterations as i64;
+            if pr.continuity > settings.max_continuity_error {
+                let (cell, element_tag, centre) = flow.worst_divergence(&mesh);
+                return Err(SimError::Constraint {
+                    step: steps + 1,
+                    time: t + step_dt,
+                    constraint: "continuity error after the coupling correction".into(),
+                    value: pr.continuity,
+                    limit: settings.max_continuity_error,
+                    cell,
+                    element_tag,
+                    centre,
+                });
+            }
+            max_cont = max_cont.max(pr.continuity);
+            let (force, torque) = {
+                let _t = timers.scope("fluid force");
+                fluid_forces(&mesh, &flow, &vf, &dem.particles.x)
+            };
+            dem.particles.f_ext.copy_from_slice(&force);
+            dem.particles.t_ext.copy_from_slice(&torque);
+            dem.invalidate();
+            let td = Instant::now();
+            let ic = match coupling.interval {
+                Some(n) => {
+                    dem.dt = step_dt / n as f64;
+                    for _ in 0..n {
+                        dem.advance()?;
+                    }
+                    n
+                }
+                None => dem.advance_coupled(step_dt, dem_dt_max)?,
+            };
+            dem_s += td.elapsed().as_secs_f64();
+            substeps += ic;
+            t += step_dt;
+            steps += 1;
+            if settings.max_courant.is_some() && why != crate::step::DtReason::Output {
+                dt = step_dt;
+            }
+            if opts.progress
+                && (last_log.elapsed().as_secs_f64() > 2.0
+                    || t >= settings.end_time * (1.0 - 1e-12))
+            {
+                let k = dem.index_of(0).unwrap_or(0);
+                crate::log0!(
+                    rank,
+                    "step {steps:>6}  t = {t:.5e}  Co = {:.3}  continuity = {:.2e}  phi_r its {}  particle 0: z = {:.5e} vz = {:.4e} Fz = {:.3e}",
+                    report.courant,
+                    pr.continuity,
+                    pr.iterations,
+                    dem.particles.x[k].z,
+                    dem.particles.v[k].z,
+                    dem.particles.f_ext[k].z
+                );
+                last_log = Instant::now();
+            }
+            if t >= next_write * (1.0 - 1e-12) {
+                let _t = timers.scope("output");
+                write(&mut fields, &mut particles_out, &flow, &dem, &vf, t)?;
+                next_write = (next_write + interval).min(settings.end_time);
+            }
+        }
+        Ok(())
+    })();
+    if let Some(w) = particles_out.take() {
+        w.finish()
+            .map_err(|e| SimError::ParticleOutput(e.to_string()))?;
+    }
+    result?;
+    let loop_s = loop_start.elapsed().as_secs_f64();
+
+    let mut metrics = BTreeMap::new();
+    metrics.insert("steps".to_string(), steps as f64);
+    metrics.insert("loop_s".to_string(), loop_s);
+    metrics.insert("dem_s".to_string(), dem_s);
+    metrics.insert("dem_substeps".to_string(), substeps as f64);
+    metrics.insert("phi_r_iterations".to_string(), phi_its as f64);
+    metrics.insert("max_continuity_error".to_string(), max_cont);
+    metrics.insert("particles".to_string(), dem.particles.len() as f64);
+    for k in 0..dem.particles.len().min(16) {
+        let id = dem.particles.id[k];
+        let x = dem.particles.x[k];
+        let v = dem.particles.v[k];
+        for (a, name) in ["x", "y", "z"].iter().enumerate() {
+            metrics.insert(format!("particle{id}_{name}"), x[a]);
+            metrics.insert(format!("particle{id}_v{name}"), v[a]);
+        }
+    }
+    let cpu_local = process_cpu_seconds() - cpu0;
+    let summary = Summary {
+        case: case.path.display().to_string(),
+        mesh: mesh.source.display().to_string(),
+        cells: mesh.n_global,
+        ranks: mesh.size(),
+        wall_s: t0.elapsed().as_secs_f64(),
+        cpu_s: mesh.sum(cpu_local),
+        effects: case.effects().iter().map(|s| s.to_string()).collect(),
+        metrics,
+        timings: timers.seconds(),
+        solvers: BTreeMap::new(),
+        quality: None,
+    };
+    if rank == 0 {
+        summary.write(&out).map_err(|source| SimError::Io {
+            path: out.join("summary.json").display().to_string(),
+            source,
+        })?;
+    }
+    Ok(summary)
+}
