@@ -18,10 +18,14 @@
 //!
 //! The fluid force and torque on particle $i$ (Eqs. 15–18, with the physical sign: the
 //! traction of the fluid on the body is $(-p\mathbf I + \boldsymbol\tau)\cdot\mathbf n$):
-//! $$ \mathbf F_i = \sum_c \alpha_{s,c}\,(-\nabla p + \mu\nabla^2\mathbf U)_c V_c, \qquad
-//!    \mathbf M_i = \sum_c \alpha_{s,c}\,(\mathbf x_c - \mathbf x_i)\times
-//!    (-\nabla p + \mu\nabla^2\mathbf U)_c V_c, $$
-//! summed over the owned cells of every rank. With gravity in the flow's momentum
+//! $$ \mathbf F_i = \sum_{c:\,\alpha_{s,c}>0} (-\alpha_{s,c}\nabla p + \mu\nabla^2\mathbf U)_c V_c, \qquad
+//!    \mathbf M_i = \sum_{c:\,\alpha_{s,c}>0} (\mathbf x_c - \mathbf x_i)\times
+//!    (-\alpha_{s,c}\nabla p + \mu\nabla^2\mathbf U)_c V_c, $$
+//! summed over the owned cells of every rank. The paper sums both terms over every
+//! cell a particle touches; here the pressure term is weighted by the solid fraction
+//! (so a hydrostatic field gives exactly the buoyancy of the represented volume) while
+//! the viscous term is not (inside a rigid body $\nabla^2\mathbf U = 0$ and the viscous
+//! traction is a surface delta that each cut cell holds in full). With gravity in the flow's momentum
 //! equation the hydrostatic part of $\nabla p$ is the buoyancy, so the DEM must not add
 //! its own (`fluid_density = 0`).
 
@@ -228,7 +232,11 @@ pub fn fluid_forces(
             continue;
         }
         let i = i as usize;
-        let f = a * mesh.cell_volume[c] * (-grad_p[c] + mu * lap[c]);
+        // Pressure: a smooth field, integrated over the solid part of the cell. Viscous:
+        // inside a rigid body ∇²U vanishes and the traction is the jump of ∇U at the
+        // surface, a surface delta that every cut cell's ∇²U V holds in full whatever
+        // its solid fraction; weighting it by α_s would drop about half of it.
+        let f = mesh.cell_volume[c] * (-a * grad_p[c] + mu * lap[c]);
         let m = (mesh.cell_centre[c] - centres[i]).cross(&f);
         for k in 0..3 {
             acc[6 * i + k] += f[k];
@@ -344,5 +352,55 @@ type = "wall"
         );
         let side = mesh.sum(sum.y.abs() + sum.z.abs()) / mesh.sum(count);
         assert!(side < 1e-3, "transverse velocity {side}");
+    }
+
+    /// Archimedes: a fluid at rest with the hydrostatic pressure p = -ρ g z gives the
+    /// force ρ g V_s upwards on the represented solid volume V_s = Σ α_s V (Eq. 16's
+    /// pressure term, with its sign), no torque about the centre, no viscous part.
+    #[test]
+    fn hydrostatic_pressure_gives_the_buoyancy() {
+        let s = test_session();
+        let dir = std::env::temp_dir().join(format!("meniscus-buoy-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let text = format!(
+            "[mesh]\nfile = \"{}\"\nparameters = {{ N = 16 }}\n[flow]\ndensity = 1000.0\nviscosity = 1e-3\n[time]\nend_time = 1e-3\ndt = 1e-3\n[boundary.\"*\"]\ntype = \"wall\"\n",
+            root.join("meshes/hex_box.geo").display()
+        );
+        let case = Case::from_str(&dir.join("case.toml"), &text).unwrap();
+        let mesh = crate::simulation::load_mesh(&case, s.world()).unwrap();
+        let mut flow = Flow::new(&mesh, &case).unwrap();
+        let (rho, g) = (1000.0, 9.81);
+        for c in 0..mesh.n_local() {
+            flow.p.values[c] = -rho * g * mesh.cell_centre[c].z;
+        }
+        flow.p.update_boundary(&mesh);
+        for (k, f) in (mesh.n_internal..mesh.n_faces()).enumerate() {
+            flow.p.boundary[k] = -rho * g * mesh.face_centre[f].z;
+        }
+        let centre = Vec3::new(0.5, 0.5, 0.5);
+        let index = super::super::void_fraction::CellIndex::new(&mesh);
+        let mut vf = VoidFraction::new(&mesh);
+        super::super::void_fraction::void_fraction(&mesh, &index, &[centre], &[0.2], &mut vf)
+            .unwrap();
+        let vs: f64 = mesh.sum(
+            (0..mesh.n_owned)
+                .map(|c| vf.solid[c] * mesh.cell_volume[c])
+                .sum(),
+        );
+        let (f, m) = fluid_forces(&mesh, &flow, &vf, &[centre]);
+        assert!(
+            (f[0].z - rho * g * vs).abs() < 1e-9 * rho * g * vs,
+            "{} vs {}",
+            f[0].z,
+            rho * g * vs
+        );
+        assert!(f[0].x.abs() + f[0].y.abs() < 1e-9 * f[0].z);
+        assert!(m[0].norm() < 1e-9 * f[0].z * 0.2, "torque {:?}", m[0]);
+        let exact = 4.0 / 3.0 * std::f64::consts::PI * 0.008;
+        assert!(
+            (vs - exact).abs() < 0.03 * exact,
+            "solid volume {vs} vs {exact}"
+        );
     }
 }
