@@ -126,6 +126,17 @@ pub struct RunOptions {
     pub progress: bool,
 }
 
+/// Writes `summary.json` into `out` on rank 0.
+pub(crate) fn write_summary(summary: &Summary, out: &Path, rank: i32) -> Result<(), SimError> {
+    if rank == 0 {
+        summary.write(out).map_err(|source| SimError::Io {
+            path: out.join("summary.json").display().to_string(),
+            source,
+        })?;
+    }
+    Ok(())
+}
+
 /// The default output folder of a case: `out/<case folder>[-<file stem>]`.
 pub fn default_out_dir(case: &Path) -> PathBuf {
     let stem = case.file_stem().and_then(|s| s.to_str()).unwrap_or("case");
@@ -446,12 +457,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         format!("{}+{}", report.ksp_type, report.pc_type),
     )]);
     let summary = summarise(case, &mesh, (t0, cpu0), metrics, &timers, solvers, &quality);
-    if rank == 0 {
-        summary.write(&out).map_err(|source| SimError::Io {
-            path: out.join("summary.json").display().to_string(),
-            source,
-        })?;
-    }
+    write_summary(&summary, &out, rank)?;
     Ok(summary)
 }
 
@@ -651,12 +657,7 @@ fn run_flow(
     ]);
     let summary = summarise(case, &mesh, (t0, cpu0), metrics, &timers, solvers, &quality);
     drop(writer);
-    if rank == 0 {
-        summary.write(&out).map_err(|source| SimError::Io {
-            path: out.join("summary.json").display().to_string(),
-            source,
-        })?;
-    }
+    write_summary(&summary, &out, rank)?;
     Ok(summary)
 }
 

@@ -338,7 +338,7 @@ pub fn check(
             }
         }
     }
-    // Overlaps through a cell grid.
+    // Overlaps through a cell grid (wrapped along periodic axes), O(N).
     let r_max = particles.iter().map(|p| p.radius).fold(0.0, f64::max);
     if particles.len() < 2 || r_max <= 0.0 {
         return Ok(());
@@ -349,15 +349,34 @@ pub fn check(
         lo = lo.inf(&p.x);
         hi = hi.sup(&p.x);
     }
+    for a in 0..3 {
+        if domain.periodic[a] {
+            lo[a] = domain.lo[a];
+            hi[a] = domain.hi[a];
+        }
+    }
     let cell = 2.0 * r_max;
     let mut dims = [1usize; 3];
     for a in 0..3 {
-        dims[a] = (((hi[a] - lo[a]) / cell).floor() as usize + 1).clamp(1, 1 << 9);
+        let n = ((hi[a] - lo[a]) / cell).floor() as usize;
+        dims[a] = if domain.periodic[a] { n } else { n + 1 }.clamp(1, 1 << 9);
     }
+    // Cells at least a diameter wide: 2 R_max, or the period split evenly.
+    let csize: [f64; 3] = [0, 1, 2].map(|a| {
+        if domain.periodic[a] {
+            len[a] / dims[a] as f64
+        } else {
+            cell
+        }
+    });
     let coord = |x: &Vec3| -> [usize; 3] {
         let mut c = [0usize; 3];
         for a in 0..3 {
-            c[a] = (((x[a] - lo[a]) / cell).floor().max(0.0) as usize).min(dims[a] - 1);
+            let mut v = x[a] - lo[a];
+            if domain.periodic[a] {
+                v = v.rem_euclid(len[a]);
+            }
+            c[a] = ((v / csize[a]).floor().max(0.0) as usize).min(dims[a] - 1);
         }
         c
     };
@@ -365,70 +384,54 @@ pub fn check(
     for (k, p) in particles.iter().enumerate() {
         grid.entry(coord(&p.x)).or_default().push(k);
     }
-    let wrap = |d: &mut Vec3| {
+    let overlap_of = |k: usize, m: usize| -> Result<(), InsertError> {
+        let (p, o) = (&particles[k], &particles[m]);
+        let mut d = p.x - o.x;
         for a in 0..3 {
             if domain.periodic[a] {
                 d[a] -= len[a] * (d[a] / len[a]).round();
             }
         }
+        let overlap = p.radius + o.radius - d.norm();
+        let rmin = p.radius.min(o.radius);
+        if overlap > tolerance * rmin {
+            return Err(InsertError::Overlap {
+                source_name: source_name.to_string(),
+                a: k.min(m),
+                b: k.max(m),
+                overlap,
+                ratio: overlap / rmin,
+                tolerance,
+            });
+        }
+        Ok(())
     };
     for (k, p) in particles.iter().enumerate() {
         let c = coord(&p.x);
-        let visit = |q: [usize; 3]| -> Result<(), InsertError> {
-            if let Some(list) = grid.get(&q) {
-                for &m in list {
-                    if m <= k {
-                        continue;
-                    }
-                    let o = &particles[m];
-                    let mut d = p.x - o.x;
-                    wrap(&mut d);
-                    let overlap = p.radius + o.radius - d.norm();
-                    let rmin = p.radius.min(o.radius);
-                    if overlap > tolerance * rmin {
-                        return Err(InsertError::Overlap {
-                            source_name: source_name.to_string(),
-                            a: k,
-                            b: m,
-                            overlap,
-                            ratio: overlap / rmin,
-                            tolerance,
-                        });
-                    }
-                }
-            }
-            Ok(())
-        };
+        let mut seen: Vec<[usize; 3]> = Vec::with_capacity(27);
         for dz in -1i64..=1 {
             for dy in -1i64..=1 {
                 for dx in -1i64..=1 {
-                    let q = [c[0] as i64 + dx, c[1] as i64 + dy, c[2] as i64 + dz];
-                    if q.iter().all(|&v| v >= 0) {
-                        visit([q[0] as usize, q[1] as usize, q[2] as usize])?;
+                    let mut q = [0usize; 3];
+                    let mut inside = true;
+                    for (a, o) in [dx, dy, dz].into_iter().enumerate() {
+                        let v = c[a] as i64 + o;
+                        let n = dims[a] as i64;
+                        if domain.periodic[a] {
+                            q[a] = v.rem_euclid(n) as usize;
+                        } else if (0..n).contains(&v) {
+                            q[a] = v as usize;
+                        } else {
+                            inside = false;
+                        }
                     }
-                }
-            }
-        }
-        // Periodic neighbours across the box: compare with every particle near the far side.
-        if domain.periodic.iter().any(|&p| p) {
-            for (a, &per) in domain.periodic.iter().enumerate() {
-                if per
-                    && (p.x[a] - domain.lo[a] < 2.0 * r_max || domain.hi[a] - p.x[a] < 2.0 * r_max)
-                {
-                    for (m, o) in particles.iter().enumerate().skip(k + 1) {
-                        let mut d = p.x - o.x;
-                        wrap(&mut d);
-                        let overlap = p.radius + o.radius - d.norm();
-                        let rmin = p.radius.min(o.radius);
-                        if overlap > tolerance * rmin {
-                            return Err(InsertError::Overlap {
-                                source_name: source_name.to_string(),
-                                a: k,
-                                b: m,
-                                overlap,
-                                ratio: overlap / rmin,
-                                tolerance,
-                            });
+                    if !inside || seen.contains(&q) {
+                        continue;
+                    }
+                    seen.push(q);
+                    for &m in grid.get(&q).map(|v| v.as_slice()).unwrap_or(&[]) {
+                        if m > k {
+                            overlap_of(k, m)?;
                         }
                     }
                 }
@@ -557,6 +560,19 @@ mod tests {
         assert_eq!(a, go());
         let ps: Vec<NewParticle> = a.iter().map(|&(x, r, _)| new(x, r)).collect();
         check("r", &ps, &d, &[], 1e-12).unwrap();
+        // One particle moved to touch another across a cell (or the periodic x) boundary
+        // is found, whichever pair it is.
+        for (i, j) in [(0, 299), (17, 150), (250, 3)] {
+            let mut moved = ps.clone();
+            let dir = Vec3::new(1.0, 0.3, -0.2).normalize();
+            let mut x = moved[j].x + dir * (moved[j].radius + moved[i].radius) * 0.9;
+            x.x = d.lo.x + (x.x - d.lo.x).rem_euclid(d.hi.x - d.lo.x);
+            x.y = x.y.clamp(d.lo.y + 3e-4, d.hi.y - 3e-4);
+            x.z = x.z.clamp(d.lo.z + 3e-4, d.hi.z - 3e-4);
+            moved[i].x = x;
+            let e = check("r", &moved, &d, &[], 1e-12).unwrap_err().to_string();
+            assert!(e.contains("overlap"), "{e}");
+        }
         assert!(a.iter().all(|&(_, r, _)| (2e-4..=3e-4).contains(&r)));
         assert!(a.iter().all(|&(_, _, v)| v.x.abs() <= 0.1));
     }

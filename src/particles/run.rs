@@ -297,11 +297,6 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         solvers: BTreeMap::new(),
         quality: None,
     };
-    if rank == 0 {
-        summary.write(&out).map_err(|source| SimError::Io {
-            path: out.join("summary.json").display().to_string(),
-            source,
-        })?;
-    }
+    crate::simulation::write_summary(&summary, &out, rank)?;
     Ok(summary)
 }
