@@ -18,6 +18,53 @@ fn with_params(case: Case, params: &[(String, f64)]) -> Case {
     case.with_mesh(None, p)
 }
 
+/// `meniscus check` of a particle case: the DEM scene as it would be built.
+fn check_particles(
+    case: &Case,
+    world: &mpi::topology::SimpleCommunicator,
+    rank: i32,
+) -> Result<(), SimError> {
+    let scene = meniscus::particles::run::scene(case, world)?;
+    if rank == 0 {
+        let s = &scene.setup;
+        println!("case:      {}", case.path.display());
+        println!("effects:   {}", case.effects().join(", "));
+        println!(
+            "particles: {} (radius {:.3e}..{:.3e} m)",
+            scene.particles.len(),
+            scene
+                .particles
+                .iter()
+                .map(|p| p.radius)
+                .fold(f64::INFINITY, f64::min),
+            scene.particles.iter().map(|p| p.radius).fold(0.0, f64::max)
+        );
+        for m in &s.materials {
+            println!(
+                "material:  {:<12} rho {} E {:e} nu {}",
+                m.name, m.density, m.youngs_modulus, m.poisson_ratio
+            );
+        }
+        for w in &s.walls {
+            println!(
+                "wall:      {:<12} {}",
+                w.name, s.materials[w.material as usize].name
+            );
+        }
+        println!(
+            "domain:    {:?} to {:?}, periodic {:?}",
+            s.domain.lo.as_slice(),
+            s.domain.hi.as_slice(),
+            s.domain.periodic
+        );
+        println!("dt:        {:.4e} s ({})", s.dt, scene.dt_reason);
+        if let Some(w) = &scene.dt_warning {
+            println!("WARNING:   {w}");
+        }
+    }
+    Ok(())
+}
+
 fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
     let world = session.world();
     let rank = world.rank();
@@ -54,49 +101,11 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
             );
             log0!(rank, "meniscus: output in {}", out.display());
         }
-        Command::Check { case, params, .. } if Case::load(case)?.file.particles.is_some() => {
-            let case = with_params(Case::load(case)?, params);
-            let scene = meniscus::particles::run::scene(&case, world)?;
-            if rank == 0 {
-                let s = &scene.setup;
-                println!("case:      {}", case.path.display());
-                println!("effects:   {}", case.effects().join(", "));
-                println!(
-                    "particles: {} (radius {:.3e}..{:.3e} m)",
-                    scene.particles.len(),
-                    scene
-                        .particles
-                        .iter()
-                        .map(|p| p.radius)
-                        .fold(f64::INFINITY, f64::min),
-                    scene.particles.iter().map(|p| p.radius).fold(0.0, f64::max)
-                );
-                for m in &s.materials {
-                    println!(
-                        "material:  {:<12} rho {} E {:e} nu {}",
-                        m.name, m.density, m.youngs_modulus, m.poisson_ratio
-                    );
-                }
-                for w in &s.walls {
-                    println!(
-                        "wall:      {:<12} {}",
-                        w.name, s.materials[w.material as usize].name
-                    );
-                }
-                println!(
-                    "domain:    {:?} to {:?}, periodic {:?}",
-                    s.domain.lo.as_slice(),
-                    s.domain.hi.as_slice(),
-                    s.domain.periodic
-                );
-                println!("dt:        {:.4e} s ({})", s.dt, scene.dt_reason);
-                if let Some(w) = &scene.dt_warning {
-                    println!("WARNING:   {w}");
-                }
-            }
-        }
         Command::Check { case, params, .. } => {
             let case = with_params(Case::load(case)?, params);
+            if case.file.particles.is_some() {
+                return check_particles(&case, world, rank);
+            }
             let report = simulation::check(&case, world)?;
             if rank == 0 {
                 let q = &report.quality;

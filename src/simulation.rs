@@ -775,7 +775,7 @@ pub(crate) fn boundary_section<'a>(
 }
 
 /// Assembles a run's `summary.json` contents (collective: CPU time is summed).
-fn summarise(
+pub(crate) fn summarise(
     case: &Case,
     mesh: &Mesh,
     started: (Instant, f64),

@@ -221,22 +221,22 @@ pub fn fluid_forces(
     centres: &[Vec3],
 ) -> (Vec<Vec3>, Vec<Vec3>) {
     let np = centres.len();
-    let grad_p = fvc::grad_gauss(mesh, &flow.p);
-    let lap = vector_laplacian(mesh, flow);
     let mu = flow.settings.viscosity;
     let mut acc = vec![0.0; 6 * np];
-    for c in 0..mesh.n_owned {
+    // Only the cells a particle touches: O(covered cells) per coupling step.
+    for &c in vf.touched() {
         let a = vf.solid[c];
         let i = vf.owner_particle[c];
         if a <= 0.0 || i == u32::MAX {
             continue;
         }
         let i = i as usize;
+        let (grad_p, lap_u) = cell_terms(mesh, flow, c);
         // Pressure: a smooth field, integrated over the solid part of the cell. Viscous:
         // inside a rigid body ∇²U vanishes and the traction is the jump of ∇U at the
         // surface, a surface delta that every cut cell's ∇²U V holds in full whatever
         // its solid fraction; weighting it by α_s would drop about half of it.
-        let f = mesh.cell_volume[c] * (-a * grad_p[c] + mu * lap[c]);
+        let f = mesh.cell_volume[c] * (-a * grad_p + mu * lap_u);
         let m = (mesh.cell_centre[c] - centres[i]).cross(&f);
         for k in 0..3 {
             acc[6 * i + k] += f[k];
@@ -259,28 +259,29 @@ pub fn fluid_forces(
     (force, torque)
 }
 
-/// $\nabla^2\mathbf U$ per owned cell: $\frac1V\sum_f \frac{|\mathbf S_f|^2}{\mathbf d\cdot
-/// \mathbf S_f}(\mathbf U_N - \mathbf U_P)$, boundary faces against the boundary values
-/// (orthogonal part only).
-fn vector_laplacian(mesh: &Mesh, flow: &Flow) -> Vec<Vec3> {
-    let u = &flow.u.values;
+/// Gauss-linear $\nabla p$ (the cell-wise form of [`fvc::grad_gauss`]) and the orthogonal
+/// $\nabla^2\mathbf U = \frac1V\sum_f \frac{|\mathbf S_f|^2}{\mathbf d\cdot\mathbf S_f}
+/// (\mathbf U_N - \mathbf U_P)$ (boundary faces against the boundary values) of one
+/// owned cell.
+fn cell_terms(mesh: &Mesh, flow: &Flow, c: usize) -> (Vec3, Vec3) {
+    let (p, u) = (&flow.p, &flow.u);
     let a = &flow.geom.delta_coeff_area;
-    let mut out = vec![Vec3::zeros(); mesh.n_local()];
-    for f in 0..mesh.n_internal {
-        let (p, q) = (mesh.owner[f], mesh.neighbour[f]);
-        let d = a[f] * (u[q] - u[p]);
-        out[p] += d;
-        out[q] -= d;
+    let (mut g, mut l) = (Vec3::zeros(), Vec3::zeros());
+    for &f in mesh.faces_of(c) {
+        if f < mesh.n_internal {
+            let (o, n, w) = (mesh.owner[f], mesh.neighbour[f], mesh.weight[f]);
+            let p_f = w * p.values[o] + (1.0 - w) * p.values[n];
+            let (sign, other) = if o == c { (1.0, n) } else { (-1.0, o) };
+            g += sign * p_f * mesh.face_area[f];
+            l += a[f] * (u.values[other] - u.values[c]);
+        } else {
+            let b = f - mesh.n_internal;
+            g += p.boundary[b] * mesh.face_area[f];
+            l += a[f] * (u.boundary[b] - u.values[c]);
+        }
     }
-    for f in mesh.n_internal..mesh.n_faces() {
-        let p = mesh.owner[f];
-        out[p] += a[f] * (flow.u.boundary[f - mesh.n_internal] - u[p]);
-    }
-    for c in 0..mesh.n_owned {
-        out[c] /= mesh.cell_volume[c];
-    }
-    out.truncate(mesh.n_owned);
-    out
+    let v = mesh.cell_volume[c];
+    (g / v, l / v)
 }
 
 #[cfg(test)]

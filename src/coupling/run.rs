@@ -27,7 +27,6 @@ use crate::io::Summary;
 use crate::mesh::Vec3;
 use crate::particles::dem::Dem;
 use crate::simulation::{default_out_dir, RunOptions, SimError};
-use crate::timers::process_cpu_seconds;
 
 /// Runs a coupled case. Collective.
 pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<Summary, SimError> {
@@ -41,7 +40,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         .coupling
         .clone()
         .ok_or_else(|| SimError::Input("no [coupling] section".into()))?;
-    let (mesh, _quality, mut timers, (t0, cpu0)) = crate::simulation::start_run(case, comm)?;
+    let (mesh, quality, mut timers, (t0, cpu0)) = crate::simulation::start_run(case, comm)?;
     crate::simulation::configure_flow_solvers(case)?;
     crate::simulation::configure_solver(
         case,
@@ -252,20 +251,15 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
             metrics.insert(format!("particle{id}_v{name}"), v[a]);
         }
     }
-    let cpu_local = process_cpu_seconds() - cpu0;
-    let summary = Summary {
-        case: case.path.display().to_string(),
-        mesh: mesh.source.display().to_string(),
-        cells: mesh.n_global,
-        ranks: mesh.size(),
-        wall_s: t0.elapsed().as_secs_f64(),
-        cpu_s: mesh.sum(cpu_local),
-        effects: case.effects().iter().map(|s| s.to_string()).collect(),
+    let summary = crate::simulation::summarise(
+        case,
+        &mesh,
+        (t0, cpu0),
         metrics,
-        timings: timers.seconds(),
-        solvers: BTreeMap::new(),
-        quality: None,
-    };
+        &timers,
+        BTreeMap::new(),
+        &quality,
+    );
     crate::simulation::write_summary(&summary, &out, rank)?;
     Ok(summary)
 }

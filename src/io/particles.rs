@@ -64,6 +64,7 @@ use std::path::{Path, PathBuf};
 
 use hdf5::{Group, H5Type};
 
+use super::xdmf::xml_escape;
 use crate::particles::Vec3;
 
 /// Version of the HDF5 layout above (attribute `format_version`).
@@ -702,22 +703,6 @@ fn hdf5_error(path: &Path, action: &str) -> impl FnOnce(hdf5::Error) -> Particle
         action,
         source,
     }
-}
-
-/// Escapes the five XML special characters.
-fn xml_escape(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&apos;"),
-            c => out.push(c),
-        }
-    }
-    out
 }
 
 #[cfg(test)]

@@ -744,7 +744,7 @@ fn check_field_name(name: &str) -> Result<(), String> {
 }
 
 /// Escapes the five XML special characters.
-fn xml_escape(s: &str) -> String {
+pub(crate) fn xml_escape(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
     for c in s.chars() {
         match c {

@@ -515,30 +515,7 @@ pub fn build(
     if let Some(d) = &s.domain {
         if let Some(mat) = &d.walls {
             let m = find(mat, 0..0, "particles.domain.walls")?;
-            for a in 0..3 {
-                if domain.periodic[a] {
-                    continue;
-                }
-                let ax = ["x", "y", "z"][a];
-                let mut n = Vec3::zeros();
-                n[a] = 1.0;
-                walls.push(Wall {
-                    name: format!("{ax}min"),
-                    material: m,
-                    shape: WallShape::Plane {
-                        point: domain.lo,
-                        normal: n,
-                    },
-                });
-                walls.push(Wall {
-                    name: format!("{ax}max"),
-                    material: m,
-                    shape: WallShape::Plane {
-                        point: domain.hi,
-                        normal: -n,
-                    },
-                });
-            }
+            walls.extend(super::walls::box_planes(&domain, m));
         }
     }
     for (k, w) in s.wall.iter().enumerate() {

@@ -292,6 +292,13 @@ struct WallSlot {
 
 const WALL_SLOTS: usize = 4;
 
+/// The other side of a contact.
+#[derive(Debug, Clone, Copy)]
+enum Contact {
+    Particle(u64),
+    Wall(u32),
+}
+
 #[derive(Debug, Clone, Copy)]
 struct WallPair {
     particle: u32,
@@ -548,12 +555,13 @@ impl Dem {
                 (self.particles.id[i], self.particles.id[j], self.pair_xi[k])
             })
             .collect();
-        let old_walls: Vec<(u64, u32, [WallSlot; WALL_SLOTS])> = self
+        let mut old_walls: Vec<(u64, u32, [WallSlot; WALL_SLOTS])> = self
             .wall_pairs
             .iter()
             .filter(|w| w.slots.iter().any(|s| s.active))
             .map(|w| (self.particles.id[w.particle as usize], w.wall, w.slots))
             .collect();
+        old_walls.sort_unstable_by_key(|&(id, wall, _)| (id, wall));
         if order.iter().enumerate().any(|(k, &o)| o as usize != k) {
             self.particles.permute(&order);
         }
@@ -677,10 +685,8 @@ impl Dem {
         if !old_walls.is_empty() {
             for wp in self.wall_pairs.iter_mut() {
                 let id = self.particles.id[wp.particle as usize];
-                if let Some((_, _, slots)) =
-                    old_walls.iter().find(|(i, w, _)| *i == id && *w == wp.wall)
-                {
-                    wp.slots = *slots;
+                if let Ok(k) = old_walls.binary_search_by_key(&(id, wp.wall), |&(i, w, _)| (i, w)) {
+                    wp.slots = old_walls[k].2;
                 }
             }
         }
@@ -735,7 +741,8 @@ impl Dem {
             pairs: self.pair_i.len(),
             ..DemStats::default()
         };
-        let mut worst: Option<(usize, String, f64, f64)> = None;
+        // (particle, other particle or wall, overlap, ratio); named only if it fails.
+        let mut worst: Option<(usize, Contact, f64, f64)> = None;
         let vdw = self.van_der_waals;
         let range = vdw.map(|v| v.range).unwrap_or(0.0);
         for k in 0..self.pair_i.len() {
@@ -777,7 +784,7 @@ impl Dem {
                 let ratio = overlap / ri.min(rj);
                 if ratio > stats.max_overlap_ratio {
                     stats.max_overlap_ratio = ratio;
-                    worst = Some((i, format!("particle {}", p.id[j]), overlap, ratio));
+                    worst = Some((i, Contact::Particle(p.id[j]), overlap, ratio));
                 }
             } else {
                 self.pair_xi[k] = Vec3::zeros();
@@ -844,7 +851,7 @@ impl Dem {
                     let ratio = overlap / ri;
                     if ratio > stats.max_overlap_ratio {
                         stats.max_overlap_ratio = ratio;
-                        worst = Some((i, format!("wall `{}`", wall.name), overlap, ratio));
+                        worst = Some((i, Contact::Wall(wp.wall), overlap, ratio));
                     }
                 } else {
                     wp.slots[s].active = false;
@@ -872,7 +879,10 @@ impl Dem {
                     step: self.step,
                     time: self.time,
                     id: self.particles.id[i],
-                    other,
+                    other: match other {
+                        Contact::Particle(id) => format!("particle {id}"),
+                        Contact::Wall(w) => format!("wall `{}`", self.walls[w as usize].name),
+                    },
                     overlap,
                     ratio,
                     limit: self.max_overlap,

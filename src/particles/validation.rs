@@ -519,27 +519,7 @@ fn energy_run(fs: f64, count: usize, steps: u64) -> Result<(f64, f64, f64, usize
         hi: Vec3::repeat(l),
         periodic: [false; 3],
     };
-    let mut walls = Vec::new();
-    for a in 0..3 {
-        let mut n = Vec3::zeros();
-        n[a] = 1.0;
-        walls.push(Wall {
-            name: format!("{a}min"),
-            material: 0,
-            shape: WallShape::Plane {
-                point: domain.lo,
-                normal: n,
-            },
-        });
-        walls.push(Wall {
-            name: format!("{a}max"),
-            material: 0,
-            shape: WallShape::Plane {
-                point: domain.hi,
-                normal: -n,
-            },
-        });
-    }
+    let walls = super::walls::box_planes(&domain, 0);
     let placed = super::insertion::random_pack(
         "energy",
         domain.lo,

@@ -2,6 +2,7 @@
 //! ([`super::mesh_wall`]). Walls are static and carry a material; the contact law is the
 //! particles' (Hertz–Mindlin with the wall as a body of infinite radius and mass).
 
+use super::dem::Domain;
 use super::mesh_wall::{MeshWall, WallPoint};
 use super::Vec3;
 
@@ -51,4 +52,35 @@ impl Wall {
             WallShape::Mesh(m) => m.touching(centre, reach, out),
         }
     }
+}
+
+/// Plane walls of material `material` on every non-periodic face of the box, named
+/// `xmin`, `xmax`, `ymin`, …, normals pointing inwards.
+pub fn box_planes(domain: &Domain, material: u32) -> Vec<Wall> {
+    let mut walls = Vec::new();
+    for a in 0..3 {
+        if domain.periodic[a] {
+            continue;
+        }
+        let ax = ["x", "y", "z"][a];
+        let mut n = Vec3::zeros();
+        n[a] = 1.0;
+        walls.push(Wall {
+            name: format!("{ax}min"),
+            material,
+            shape: WallShape::Plane {
+                point: domain.lo,
+                normal: n,
+            },
+        });
+        walls.push(Wall {
+            name: format!("{ax}max"),
+            material,
+            shape: WallShape::Plane {
+                point: domain.hi,
+                normal: -n,
+            },
+        });
+    }
+    walls
 }

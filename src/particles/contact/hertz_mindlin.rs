@@ -159,4 +159,29 @@ mod tests {
         hertz_mindlin(&geom(1e-6, Vec3::zeros()), &p, &mut xi, 1e-7).unwrap();
         assert!(xi.z.abs() < 1e-24 && (xi.norm() - 2f64.sqrt() * 1e-9).abs() < 1e-20);
     }
+
+    /// Constant directional torque: |M_r| = μ_r R* F_n, opposing the rolling part of the
+    /// relative angular velocity (the twisting part about n is left alone).
+    #[test]
+    fn rolling_torque_opposes_rolling() {
+        let m = Material {
+            name: "m".into(),
+            density: 2500.0,
+            youngs_modulus: 1e8,
+            poisson_ratio: 0.3,
+        };
+        let law = PairLaw {
+            restitution: 1.0,
+            friction: 0.0,
+            rolling_friction: 0.1,
+        };
+        let p = PairProps::new(&m, &m, &law);
+        let mut g = geom(1e-6, Vec3::zeros());
+        g.omega_rel = Vec3::new(3.0, 0.0, 7.0);
+        let mut xi = Vec3::zeros();
+        let f = hertz_mindlin(&g, &p, &mut xi, 1e-7).unwrap();
+        let expected = 0.1 * g.r_eff * f.normal;
+        assert!((f.rolling_torque.norm() - expected).abs() < 1e-12 * expected);
+        assert!(f.rolling_torque.x < 0.0 && f.rolling_torque.y == 0.0 && f.rolling_torque.z == 0.0);
+    }
 }
