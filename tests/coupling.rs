@@ -1,7 +1,8 @@
 //! Resolved CFD–DEM coupling through the `meniscus` binary: a coarse settling sphere
 //! (the coupled loop runs, the corrected flux is divergence free, the sphere sinks and
 //! the fluid force opposes it), 1 vs 2 ranks, the case checks of `[coupling]`, and the
-//! quick Zick & Homsy verification (also with the sphere cut by the partition).
+//! quick Zick & Homsy verification (also with the sphere cut by the partition), and the
+//! hard density ratios (near neutral, DKT, buoyant) under the added-mass stabilisation.
 //! (The drag, ten Cate and DKT validations are not in the default tests yet: issue 5.)
 
 mod common;
@@ -174,4 +175,80 @@ fn zick_homsy_sphere_across_the_partition_one_and_two_ranks() {
         (f1 - f2).abs() < 1e-6 * f1.abs(),
         "1 rank {f1}, 2 ranks {f2}"
     );
+}
+
+/// The committed settling-stability case with the particle density and end time set, at
+/// 6 cells per diameter; returns the sphere's vertical velocity at each written ms.
+fn settling_velocities(name: &str, density: f64, virtual_mass: f64) -> Vec<f64> {
+    let d = tmpdir(name);
+    let text = std::fs::read_to_string(root().join("cases/settling-stability/case.toml"))
+        .unwrap()
+        .replace(
+            "../../meshes/settling_box.geo",
+            s(&root().join("meshes/settling_box.geo")),
+        )
+        .replace("density = 3000.0", &format!("density = {density:.1}"))
+        .replace(
+            "end_time = 0.01",
+            "end_time = 0.006\nwrite_interval = 0.001",
+        )
+        .replace(
+            "\n[coupling]\n",
+            &format!("\n[coupling]\nvirtual_mass = {virtual_mass:.1}\n"),
+        )
+        + "\n[output]\nfields = false\n";
+    let c = d.join("case.toml");
+    std::fs::write(&c, text).unwrap();
+    let out = meniscus(&[
+        "run",
+        s(&c),
+        "--param",
+        "h=0.000333",
+        "--out",
+        s(&d.join("o")),
+    ]);
+    run_ok(&out, &d.join("o"));
+    let csv = std::fs::read_to_string(d.join("o/particles.csv")).unwrap();
+    csv.lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(7).unwrap().parse::<f64>().unwrap())
+        .collect()
+}
+
+/// Goal (issue 5, hard cases): with the added-mass stabilisation a sphere settles or
+/// rises without oscillation at density ratios where the explicit fluid force alone
+/// diverges (it did at 1.5 and below): near neutral (1.01), the DKT ratio (1.14) and a
+/// buoyant sphere (0.5). In this Stokes regime (Re < 0.01) the velocity is linear in
+/// the net weight, so the three must stand in the ratio of (ρp − ρf), to 2 %; the
+/// approach to the terminal velocity must be monotone (no sign change of the increments
+/// after the first ms) and bounded.
+#[test]
+fn near_neutral_and_buoyant_spheres_settle_and_rise_stably() {
+    let series: Vec<(f64, Vec<f64>)> = [1010.0, 1140.0, 500.0]
+        .iter()
+        .map(|&rho| (rho, settling_velocities(&format!("stab{rho}"), rho, 1.0)))
+        .collect();
+    let last = |v: &Vec<f64>| *v.last().unwrap();
+    let buoyant = &series[2].1;
+    for (rho, v) in &series {
+        assert!(v.len() >= 6, "{rho}: {v:?}");
+        assert!(
+            v.iter().all(|x| x.is_finite() && x.abs() < 0.01),
+            "{rho}: {v:?}"
+        );
+        let sign = (rho - 1000.0).signum();
+        for w in v[1..].windows(2) {
+            assert!(
+                -sign * (w[1] - w[0]) >= -1e-3 * last(v).abs(),
+                "{rho}: not monotone {v:?}"
+            );
+        }
+        let expected = last(buoyant) * (rho - 1000.0) / (500.0 - 1000.0);
+        assert!(
+            (last(v) - expected).abs() < 0.02 * expected.abs(),
+            "{rho}: {} vs {expected} from the buoyant sphere",
+            last(v)
+        );
+    }
+    assert!(last(buoyant) > 5e-4, "rises: {buoyant:?}");
 }

@@ -392,13 +392,25 @@ pub struct CouplingSection {
     /// DEM sub-steps per CFD step $i_c$ (Eq. 50); default: as many as the DEM step needs.
     pub interval: Option<u64>,
     /// How the particles act on the flow: `implicit` (default; forcing inside the flow
-    /// step, second-order surface, momentum-exchange force, see
+    /// step, second-order surface, Eq. 16 over the forced cells, see
     /// [`crate::coupling::forcing`]) or `paper` (section 3.2 as printed: the flow step
     /// ignores the particles, the correction imposes them weighted by the solid fraction,
     /// force by Eq. 16).
     #[serde(default)]
     pub forcing: ForcingKind,
+    /// Virtual-mass coefficient $C_v$ of the added-mass stabilisation
+    /// ([`crate::particles::dem::Dem::set_virtual_mass`]): $m_v = C_v \rho_f V_p$; 0 turns
+    /// it off.
+    #[serde(default = "default_virtual_mass")]
+    pub virtual_mass: f64,
 }
+
+fn default_virtual_mass() -> f64 {
+    DEFAULT_VIRTUAL_MASS
+}
+
+/// Default `[coupling] virtual_mass`.
+pub const DEFAULT_VIRTUAL_MASS: f64 = 1.0;
 
 /// `[coupling] forcing`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
@@ -776,6 +788,13 @@ impl Case {
         if let Some(c) = &parsed.coupling {
             if c.interval == Some(0) {
                 return Err(invalid(0..0, "coupling.interval", "must be >= 1".into()));
+            }
+            if !(c.virtual_mass >= 0.0 && c.virtual_mass.is_finite()) {
+                return Err(invalid(
+                    0..0,
+                    "coupling.virtual_mass",
+                    format!("must be a finite number >= 0 (got {})", c.virtual_mass),
+                ));
             }
         }
         if let (Some(p), Some(f)) = (&parsed.particles, &flow) {

@@ -211,6 +211,16 @@ impl Forcing {
         self.particle.push(i as u32);
     }
 
+    /// Volume of each particle's forced region on this rank (`n` particles; sum over the
+    /// ranks for the whole).
+    pub fn forced_volume(&self, b: &BodyForcing, mesh: &Mesh, n: usize) -> Vec<f64> {
+        let mut v = vec![0.0; n];
+        for (k, &c) in b.cells.iter().enumerate() {
+            v[self.particle[k] as usize] += mesh.cell_volume[c];
+        }
+        v
+    }
+
     /// (cell, particle, target velocity) of every forced cell of `b` with the neighbour
     /// velocities `u` (for the correction step and the force).
     pub fn targets(&self, b: &BodyForcing, mesh: &Mesh, u: &[Vec3]) -> Vec<(usize, u32, Vec3)> {

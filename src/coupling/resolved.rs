@@ -262,21 +262,23 @@ pub fn fluid_forces(
 /// ([`super::forcing`]): Eq. 16 summed over the particle's forced cells (solid and
 /// interface, where the fields are those of the fluid held in rigid motion), with the
 /// hydrostatic part of the pressure taken out and put back exactly as the buoyancy of
-/// the represented volume $V_\alpha = \sum_c \alpha_{s,c} V_c$:
+/// the sphere, $V_i = \tfrac43\pi R_i^3$:
 /// $$ \mathbf F_i = \sum_{c\,\in\,\text{forced}(i)} (-\nabla p + \rho\mathbf g +
-///    \mu\nabla^2\mathbf U)_c V_c \;-\; \rho\mathbf g V_\alpha, $$
+///    \mu\nabla^2\mathbf U)_c V_c \;-\; \rho\mathbf g V_i, $$
 /// $$ \mathbf M_i = \sum_{c\,\in\,\text{forced}(i)} (\mathbf x_c - \mathbf X_i)\times
 ///    (-\nabla p + \rho\mathbf g + \mu\nabla^2\mathbf U)_c V_c .$$
 /// Verified in Stokes flow through a cubic array (`meniscus validate zick-homsy`): the
 /// force matches the momentum balance to 0.2 % at 6 cells per diameter, where the
 /// paper's sum over every touched cell with the pressure weighted by $\alpha_s$ was 19 %
-/// high. Collective.
+/// high. The exact volume matters near neutral buoyancy: the represented volume
+/// $\sum_c\alpha_{s,c}V_c$ is off by a fraction of a percent, which at
+/// $\rho_p/\rho_f = 1.01$ is tens of percent of the net weight. Collective.
 pub fn forced_cell_forces(
     mesh: &Mesh,
     flow: &Flow,
-    vf: &VoidFraction,
     forced: &[(usize, u32, Vec3)],
     centres: &[Vec3],
+    radii: &[f64],
 ) -> (Vec<Vec3>, Vec<Vec3>) {
     let np = centres.len();
     let mu = flow.settings.viscosity;
@@ -293,17 +295,11 @@ pub fn forced_cell_forces(
             acc[6 * i + 3 + k] += m[k];
         }
     }
-    for &c in vf.touched() {
-        let (a, i) = (vf.solid[c], vf.owner_particle[c]);
-        if a <= 0.0 || i == u32::MAX {
-            continue;
-        }
-        let b = -rho * a * mesh.cell_volume[c] * g;
-        for k in 0..3 {
-            acc[6 * i as usize + k] += b[k];
-        }
+    let (mut force, torque) = sum_over_ranks(mesh, acc, np);
+    for (f, r) in force.iter_mut().zip(radii) {
+        *f -= rho * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) * g;
     }
-    sum_over_ranks(mesh, acc, np)
+    (force, torque)
 }
 
 fn sum_over_ranks(mesh: &Mesh, acc: Vec<f64>, np: usize) -> (Vec<Vec3>, Vec<Vec3>) {

@@ -30,6 +30,77 @@ use crate::mesh::Vec3;
 use crate::particles::dem::Dem;
 use crate::simulation::{default_out_dir, RunOptions, SimError};
 
+/// Virtual mass of each particle for the added-mass stabilisation
+/// ([`Dem::set_virtual_mass`]): $m_v = C_v\,\rho_f\,(V_{forced} + 4\pi R^2\sqrt{\nu\Delta t})$,
+/// an estimate of the mass $M$ the explicit fluid force answers a velocity change with
+/// one step late — the fluid held rigid in the particle's forced cells (larger than the
+/// sphere by about a cell) plus the viscous layer that one step drags along. Measured in
+/// the settling-stability case (d = 2 mm, μ = 0.5 Pa s, 8 cells per diameter, Δt = 2e-4 s):
+/// $M/\rho_f V_p$ lies between 2.5 and 3 (unstable with $m_v = \rho_f V_p$ at
+/// $\rho_p/\rho_f = 0.5$, stable at 1.01), and this estimate gives 2.74; with it the
+/// sphere settles (or rises) without oscillation from $\rho_p/\rho_f$ = 0.1 to 3. Without forcing
+/// (`forcing = "paper"`) the sphere's volume stands for the forced region. Collective.
+fn virtual_mass(
+    mesh: &crate::mesh::Mesh,
+    forcing: &Forcing,
+    body: Option<&crate::flow::BodyForcing>,
+    radius: &[f64],
+    coefficient: f64,
+    settings: &crate::case::FlowSettings,
+    dt: f64,
+) -> Vec<f64> {
+    use mpi::collective::SystemOperation;
+    use mpi::traits::CommunicatorCollectives;
+    let sphere = |r: f64| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let volume = match body {
+        Some(b) => {
+            let local = forcing.forced_volume(b, mesh, radius.len());
+            let mut total = vec![0.0; radius.len()];
+            mesh.comm
+                .all_reduce_into(&local[..], &mut total[..], SystemOperation::sum());
+            total
+        }
+        None => radius.iter().map(|&r| sphere(r)).collect(),
+    };
+    let nu = settings.viscosity / settings.density;
+    radius
+        .iter()
+        .zip(&volume)
+        .map(|(&r, &v)| {
+            let layer = 4.0 * std::f64::consts::PI * r * r * (nu * dt).sqrt();
+            coefficient * settings.density * (v.max(sphere(r)) + layer)
+        })
+        .collect()
+}
+
+/// The warning for a CFD step too long for the explicit fluid force: above `limit` times
+/// the shortest viscous response time $\tau = (m_p + m_v)/(6\pi\mu R)$ of the particles.
+/// Measured in the settling-stability case (d = 2 mm, μ = 0.5 Pa s, 8 cells per diameter):
+/// without virtual mass ($m_v = 0$) stable at 0.15 τ for $\rho_p/\rho_f = 3$, growing
+/// oscillations at 0.18–0.22 τ (2.5, 2), unstable at any step for 1.5 and below — the
+/// caller warns above 0.1 τ; with the default virtual mass stable at 0.23 τ
+/// ($\rho_p/\rho_f$ = 1.5 and 0.5 at Δt = 5e-4 s), oscillating at 0.42–0.49 τ (1.5 and
+/// 1.01 at 1e-3 s) — the caller warns above 0.25 τ.
+fn dt_warning(dem: &Dem, viscosity: f64, dt: f64, limit: f64) -> Option<String> {
+    let p = &dem.particles;
+    let (k, tau) = (0..p.len())
+        .map(|k| {
+            let m = p.mass[k] + p.virtual_mass[k];
+            (
+                k,
+                m / (6.0 * std::f64::consts::PI * viscosity * p.radius[k]),
+            )
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    (dt > limit * tau).then(|| {
+        format!(
+            "CFD dt {dt:.3e} s exceeds {limit} x the viscous response time (m + m_v)/(6 pi mu R) = {tau:.3e} s of particle {}: the explicit fluid force may oscillate and grow; use dt <= {:.1e} s",
+            p.id[k],
+            limit * tau
+        )
+    })
+}
+
 /// Runs a coupled case. Collective.
 pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<Summary, SimError> {
     let rank = comm.rank();
@@ -68,29 +139,9 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     let dem_dt_max = scene.setup.dt;
     let mut dem = Dem::new(scene.setup);
     dem.add(&scene.particles);
-    // The fluid force is explicit over a CFD step. Measured in a settling test (d = 2 mm,
-    // mu = 0.5 Pa s, 8 cells per diameter, 8 x 8 x 12 mm box): stable at dt = 0.15 tau
-    // (rho_p/rho_f = 3), growing oscillations at 0.18-0.22 tau (2.5, 2), stable again at
-    // 0.056 tau (2), and unstable at any step tried for rho_p/rho_f <= 1.5, where
-    // tau = m / (6 pi mu R) is the particle's Stokes response time. Warn above 0.1 tau.
-    if let Some((k, tau)) = (0..dem.particles.len())
-        .map(|k| {
-            let p = &dem.particles;
-            (
-                k,
-                p.mass[k] / (6.0 * std::f64::consts::PI * settings.viscosity * p.radius[k]),
-            )
-        })
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-    {
-        if settings.dt > 0.1 * tau {
-            crate::log0!(
-                rank,
-                "meniscus: WARNING: CFD dt {:.3e} s exceeds 0.1 x the viscous response time m/(6 pi mu R) = {tau:.3e} s of particle {}: the explicit fluid force may oscillate and grow; use dt <= {:.1e} s",
-                settings.dt,
-                dem.particles.id[k],
-                0.1 * tau
-            );
+    if coupling.virtual_mass == 0.0 {
+        if let Some(w) = dt_warning(&dem, settings.viscosity, settings.dt, 0.1) {
+            crate::log0!(rank, "meniscus: WARNING: {w}");
         }
     }
     let mut vf = VoidFraction::new(&mesh);
@@ -239,20 +290,46 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
             let (force, torque) = {
                 let _t = timers.scope("fluid force");
                 match &targets {
-                    Some(t) => forced_cell_forces(&mesh, &flow, &vf, t, &x),
+                    Some(t) => forced_cell_forces(&mesh, &flow, t, &x, &dem.particles.radius),
                     None => fluid_forces(&mesh, &flow, &vf, &x),
                 }
             };
+            if coupling.virtual_mass > 0.0 {
+                let m_v = virtual_mass(
+                    &mesh,
+                    &forcing,
+                    flow.body_forcing.as_ref(),
+                    &dem.particles.radius,
+                    coupling.virtual_mass,
+                    &settings,
+                    step_dt,
+                );
+                if steps == 0 && !m_v.is_empty() {
+                    dem.set_virtual_mass(&m_v);
+                    if let Some(w) = dt_warning(&dem, settings.viscosity, step_dt, 0.25) {
+                        crate::log0!(rank, "meniscus: WARNING: {w}");
+                    }
+                    let p = &dem.particles;
+                    let ratio = m_v[0]
+                        / (settings.density * 4.0 / 3.0
+                            * std::f64::consts::PI
+                            * p.radius[0].powi(3));
+                    crate::log0!(
+                        rank,
+                        "meniscus: added-mass stabilisation: virtual mass of particle {} = {ratio:.3} rho_f V_p (C_v = {})",
+                        p.id[0],
+                        coupling.virtual_mass
+                    );
+                }
+                dem.set_virtual_mass(&m_v);
+            }
             dem.particles.f_ext.copy_from_slice(&force);
             dem.particles.t_ext.copy_from_slice(&torque);
             dem.invalidate();
             let td = Instant::now();
             let ic = match coupling.interval {
                 Some(n) => {
-                    dem.dt = step_dt / n as f64;
-                    for _ in 0..n {
-                        dem.advance()?;
-                    }
+                    dem.advance_sub_steps(step_dt, n)?;
                     n
                 }
                 None => dem.advance_coupled(step_dt, dem_dt_max)?,

@@ -129,6 +129,19 @@ pub struct ParticleSet {
     pub t_ext: Vec<Vec3>,
     /// Prescribed motion: the velocities are kept, forces only recorded.
     pub prescribed: Vec<bool>,
+    /// Virtual mass $m_v$ [kg] of the coupled run's added-mass stabilisation (see
+    /// [`Dem::set_virtual_mass`]); zero otherwise.
+    pub virtual_mass: Vec<f64>,
+    /// Virtual moment of inertia $I_v$ [kg m²]; zero otherwise.
+    pub virtual_inertia: Vec<f64>,
+    /// Mean acceleration over the last coupling step [m/s²] (the explicit side of the
+    /// virtual-mass term).
+    pub accel: Vec<Vec3>,
+    /// Mean angular acceleration over the last coupling step [1/s²].
+    pub alpha: Vec<Vec3>,
+    /// Velocity and angular velocity at the start of the current coupling step.
+    v0: Vec<Vec3>,
+    w0: Vec<Vec3>,
 }
 
 /// One particle to add.
@@ -174,6 +187,12 @@ impl ParticleSet {
         self.f_ext.push(Vec3::zeros());
         self.t_ext.push(Vec3::zeros());
         self.prescribed.push(p.prescribed);
+        self.virtual_mass.push(0.0);
+        self.virtual_inertia.push(0.0);
+        self.accel.push(Vec3::zeros());
+        self.alpha.push(Vec3::zeros());
+        self.v0.push(p.v);
+        self.w0.push(p.w);
     }
 
     fn permute(&mut self, order: &[u32]) {
@@ -194,6 +213,12 @@ impl ParticleSet {
         take(&mut self.f_ext, order);
         take(&mut self.t_ext, order);
         take(&mut self.prescribed, order);
+        take(&mut self.virtual_mass, order);
+        take(&mut self.virtual_inertia, order);
+        take(&mut self.accel, order);
+        take(&mut self.alpha, order);
+        take(&mut self.v0, order);
+        take(&mut self.w0, order);
     }
 }
 
@@ -733,8 +758,8 @@ impl Dem {
         let g = self.gravity;
         for k in 0..n {
             let buoy = self.fluid_density * 4.0 / 3.0 * std::f64::consts::PI * p.radius[k].powi(3);
-            p.f[k] = (p.mass[k] - buoy) * g + p.f_ext[k];
-            p.t[k] = p.t_ext[k];
+            p.f[k] = (p.mass[k] - buoy) * g + p.f_ext[k] + p.virtual_mass[k] * p.accel[k];
+            p.t[k] = p.t_ext[k] + p.virtual_inertia[k] * p.alpha[k];
         }
         let mut stats = DemStats {
             rebuilds: self.stats.rebuilds,
@@ -900,8 +925,8 @@ impl Dem {
             if p.prescribed[k] {
                 continue;
             }
-            let mut a = p.f[k] / p.mass[k];
-            let mut alpha = p.t[k] / p.inertia[k];
+            let mut a = p.f[k] / (p.mass[k] + p.virtual_mass[k]);
+            let mut alpha = p.t[k] / (p.inertia[k] + p.virtual_inertia[k]);
             if !free {
                 Constraint::apply(&self.constraint.translate, &mut a);
                 Constraint::apply(&self.constraint.rotate, &mut alpha);
@@ -958,11 +983,56 @@ impl Dem {
     /// set by the coupling before the call stay fixed over the sub-steps. Returns $i_c$.
     pub fn advance_coupled(&mut self, dt_cfd: f64, dt_max: f64) -> Result<u64, DemError> {
         let ic = ((dt_cfd / dt_max) * (1.0 - 1e-12)).ceil().max(1.0) as u64;
-        self.dt = dt_cfd / ic as f64;
-        for _ in 0..ic {
+        self.advance_sub_steps(dt_cfd, ic)?;
+        Ok(ic)
+    }
+
+    /// Advances one CFD step of length `dt_cfd` in exactly `ic` DEM sub-steps (a case's
+    /// `[coupling] interval`), then records each particle's mean acceleration over the
+    /// step for the virtual-mass term ([`Dem::set_virtual_mass`]).
+    pub fn advance_sub_steps(&mut self, dt_cfd: f64, ic: u64) -> Result<(), DemError> {
+        self.dt = dt_cfd / ic.max(1) as f64;
+        {
+            let p = &mut self.particles;
+            p.v0.copy_from_slice(&p.v);
+            p.w0.copy_from_slice(&p.w);
+        }
+        for _ in 0..ic.max(1) {
             self.advance()?;
         }
-        Ok(ic)
+        // Storage order may have changed in a rebuild; v0/w0 were permuted along.
+        let p = &mut self.particles;
+        for k in 0..p.len() {
+            p.accel[k] = (p.v[k] - p.v0[k]) / dt_cfd;
+            p.alpha[k] = (p.w[k] - p.w0[k]) / dt_cfd;
+        }
+        // The virtual-mass term uses the new accelerations.
+        self.forces_valid = false;
+        Ok(())
+    }
+
+    /// Added-mass stabilisation of the explicit fluid force (Schwarz, Kempe & Fröhlich,
+    /// J. Comput. Phys. 281, 2015): a virtual mass $m_v$ (and moment of inertia
+    /// $I_v = \tfrac25 m_v R^2$) is added to both sides of the particle's equations of
+    /// motion,
+    ///
+    /// $$(m_p + m_v)\,\frac{dU}{dt} = F_{fluid} + F_{contact} + W + m_v\,a^{*},$$
+    ///
+    /// the right-hand side with $a^*$, the particle's mean acceleration over the previous
+    /// coupling step. The two sides cancel as the acceleration settles, so steady motion is
+    /// unchanged, while the fluid's reaction to a velocity change, which the explicit force
+    /// hands over one CFD step late, is damped: for a delayed reaction $-M\,\Delta U/\Delta t$
+    /// the step's amplification is $(m_v - M)/(m_p + m_v)$, stable once
+    /// $m_v > (M - m_p)/2$ and free of oscillation once $m_v \ge M$, whatever the density
+    /// ratio. `mass[k]` is $m_v$ of the particle in storage position `k`.
+    pub fn set_virtual_mass(&mut self, mass: &[f64]) {
+        let p = &mut self.particles;
+        for (k, &m) in mass.iter().enumerate().take(p.len()) {
+            let r = p.radius[k];
+            p.virtual_mass[k] = m;
+            p.virtual_inertia[k] = 0.4 * m * r * r;
+        }
+        self.forces_valid = false;
     }
 
     /// Runs `steps` steps.
@@ -1143,6 +1213,86 @@ mod tests {
         assert!((dem.particles.x[0].x - 0.01 - 0.5 * a * 1e-6).abs() < 1e-12);
         let alpha = 1e-9 / dem.particles.inertia[0];
         assert!((dem.particles.w[0].z - alpha * 1e-3).abs() < 1e-12 * alpha);
+    }
+
+    /// A model of the explicit coupling: the fluid answers the particle's velocity change
+    /// of the last step with $-M\,\Delta U/\Delta t$ on top of a steady force $F$, handed
+    /// over one step late. Without virtual mass it diverges once $M > m_p$ (amplification
+    /// $-M/m_p$); with $m_v = M$ it reaches the terminal velocity without oscillating.
+    /// (The position is put back every step: only the velocity matters here.)
+    fn delayed_reaction(m_ratio: f64, virtual_ratio: f64, steps: usize) -> Vec<f64> {
+        let mut dem = Dem::new(setup(1.0, 0.0, vec![], [false; 3]));
+        dem.add(&[ball(Vec3::new(0.01, 0.01, 0.01), Vec3::zeros())]);
+        let m = dem.particles.mass[0];
+        let big_m = m_ratio * m;
+        dem.set_virtual_mass(&[virtual_ratio * big_m]);
+        let (dt, drag) = (1e-3, m / 0.005); // linear drag, response time 5 ms
+        let (mut v_old, mut v) = (0.0, 0.0);
+        let mut out = Vec::new();
+        for _ in 0..steps {
+            let f = 1e-7 - drag * v - big_m * (v - v_old) / dt;
+            dem.particles.f_ext[0] = Vec3::new(f, 0.0, 0.0);
+            dem.particles.x[0] = Vec3::new(0.01, 0.01, 0.01);
+            dem.invalidate();
+            dem.advance_sub_steps(dt, 3).unwrap();
+            v_old = v;
+            v = dem.particles.v[0].x;
+            out.push(v);
+            if v.abs() > 1.0 {
+                break; // diverged
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn virtual_mass_stabilises_a_delayed_reaction_and_keeps_the_steady_state() {
+        let m = {
+            let mut dem = Dem::new(setup(1.0, 0.0, vec![], [false; 3]));
+            dem.add(&[ball(Vec3::zeros(), Vec3::zeros())]);
+            dem.particles.mass[0]
+        };
+        let terminal = 1e-7 * 0.005 / m;
+        // M = 3 m_p: diverges without virtual mass.
+        let bare = delayed_reaction(3.0, 0.0, 40);
+        assert!(bare.last().unwrap().abs() > 100.0 * terminal, "{bare:?}");
+        // With m_v = M: monotone approach to the same terminal velocity.
+        let v = delayed_reaction(3.0, 1.0, 400);
+        assert!(
+            v.windows(2).all(|w| w[1] >= w[0] - 1e-12 * terminal),
+            "{v:?}"
+        );
+        assert!(
+            (v.last().unwrap() - terminal).abs() < 1e-6 * terminal,
+            "{} vs {terminal}: {:?}",
+            v.last().unwrap(),
+            &v[..10]
+        );
+        // Stable but oscillating once m_v > (M - m_p)/2 only: 1.2 m_p here.
+        let v = delayed_reaction(3.0, 0.4, 400);
+        assert!((v.last().unwrap() - terminal).abs() < 1e-6 * terminal);
+        // A constant force: the virtual mass term cancels exactly after the first step.
+        let mut dem = Dem::new(setup(1.0, 0.0, vec![], [false; 3]));
+        dem.add(&[ball(Vec3::new(0.01, 0.01, 0.01), Vec3::zeros())]);
+        dem.set_virtual_mass(&[5.0 * m]);
+        dem.particles.f_ext[0] = Vec3::new(1e-5, 0.0, 0.0);
+        for _ in 0..2 {
+            dem.invalidate();
+            dem.advance_sub_steps(1e-3, 2).unwrap();
+        }
+        let a1 = dem.particles.accel[0].x;
+        for _ in 0..200 {
+            dem.particles.x[0] = Vec3::new(0.01, 0.01, 0.01);
+            dem.invalidate();
+            dem.advance_sub_steps(1e-3, 2).unwrap();
+        }
+        assert!(a1 < 1e-5 / m && a1 > 0.0);
+        let a = dem.particles.accel[0].x;
+        assert!(
+            (a - 1e-5 / m).abs() < 1e-3 * 1e-5 / m,
+            "{a} vs {}",
+            1e-5 / m
+        );
     }
 
     #[test]
