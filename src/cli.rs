@@ -64,7 +64,7 @@ pub enum Command {
     /// error and cost (validation.json and a PNG per check).
     Validate {
         /// restitution, contact-duration, oblique-impact, energy, vdw-pp, vdw-pw,
-        /// packing-sc, packing-hcp, or dem (all of them).
+        /// packing-sc, packing-hcp, or dem (all of them); zick-homsy, drag, ten-cate.
         name: String,
         /// Output folder (default: out/validate-<name>).
         #[arg(long)]
@@ -72,6 +72,10 @@ pub enum Command {
         /// Shorter ladders (as in the test suite).
         #[arg(long)]
         quick: bool,
+        /// Coupling validations: read a finished run already in the output folder (its
+        /// summary.json newer than the case file) instead of running it again.
+        #[arg(long)]
+        reuse: bool,
         /// The cases folder (default: ./cases, else the source tree's).
         #[arg(long)]
         cases: Option<PathBuf>,
@@ -82,7 +86,7 @@ pub enum Command {
 }
 
 /// Validations `meniscus validate` knows (see `meniscus::particles::validation`).
-pub const VALIDATIONS: &str = "restitution, contact-duration, oblique-impact, energy, vdw-pp, vdw-pw, packing-sc, packing-hcp, or dem (all); zick-homsy, drag (resolved coupling)";
+pub const VALIDATIONS: &str = "restitution, contact-duration, oblique-impact, energy, vdw-pp, vdw-pw, packing-sc, packing-hcp, or dem (all); zick-homsy, drag, ten-cate (resolved coupling)";
 
 impl Command {
     /// The PETSc options given after `--`.

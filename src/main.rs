@@ -161,6 +161,7 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
             name,
             out,
             quick,
+            reuse,
             cases,
             ..
         } => {
@@ -178,8 +179,9 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
                 let dir = out.clone().unwrap_or_else(|| {
                     std::path::PathBuf::from("out").join(format!("validate-{name}"))
                 });
-                let v = meniscus::coupling::validation::run(name, &dir, &cases, *quick, world)
-                    .map_err(SimError::Input)?;
+                let v =
+                    meniscus::coupling::validation::run(name, &dir, &cases, *quick, *reuse, world)
+                        .map_err(SimError::Input)?;
                 if rank == 0 {
                     println!("{}", validation::table(&v));
                 }

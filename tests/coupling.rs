@@ -100,6 +100,21 @@ fn coupling_case_checks() {
         stderr(&out)
     );
     assert!(!d.join("o").exists());
+    // The lubrication section: a smallest gap above the cut-off is named.
+    let c = case(&d, "", true);
+    let text = std::fs::read_to_string(&c).unwrap().replace(
+        "[coupling]",
+        "[coupling]\n[coupling.lubrication]\ncutoff = 1e-4\nmin_gap = 1e-3",
+    );
+    std::fs::write(&c, text).unwrap();
+    let out = meniscus(&["run", &c, "--out", s(&d.join("o"))]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("coupling.lubrication.min_gap"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(!d.join("o").exists());
 }
 
 /// Goal: the resolved coupling reproduces Stokes flow through a cubic array of spheres
@@ -251,4 +266,39 @@ fn near_neutral_and_buoyant_spheres_settle_and_rise_stably() {
         );
     }
     assert!(last(buoyant) > 5e-4, "rises: {buoyant:?}");
+}
+
+/// Goal (issue 5): the quick ten Cate variant — experiment E4 (Re 31.9) at 4 cells per
+/// diameter through its acceleration phase (0.4 s) — follows the measured velocity
+/// curve within 10 % of the peak velocity (RMS over the measured points and at the end),
+/// with the added-mass stabilisation at ρp/ρf = 1.17, and writes its plots.
+#[test]
+fn ten_cate_quick_validation_passes() {
+    let d = tmpdir("tc-quick");
+    let out = meniscus(&[
+        "validate",
+        "ten-cate",
+        "--quick",
+        "--out",
+        s(&d.join("v")),
+        "--cases",
+        s(&root().join("cases")),
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("v/validation.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["pass"], true);
+    let rows = json["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2, "{rows:?}");
+    for r in rows {
+        assert!(r["error"].as_f64().unwrap() < 0.10, "{r}");
+    }
+    assert!(d.join("v/ten_cate_velocity.png").exists());
+    assert!(d.join("v/ten_cate_gap.png").exists());
 }

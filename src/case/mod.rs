@@ -403,6 +403,19 @@ pub struct CouplingSection {
     /// it off.
     #[serde(default = "default_virtual_mass")]
     pub virtual_mass: f64,
+    /// `[coupling.lubrication]`: the lubrication correction below the resolved gap
+    /// ([`crate::particles::contact::lubrication`]); absent: off.
+    pub lubrication: Option<LubricationSection>,
+}
+
+/// `[coupling.lubrication]`.
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LubricationSection {
+    /// Cut-off gap $\delta_c$ [m]; default twice the smallest cell size.
+    pub cutoff: Option<f64>,
+    /// Smallest gap $\delta_{min}$ [m]; default $10^{-3}$ of the smallest radius.
+    pub min_gap: Option<f64>,
 }
 
 fn default_virtual_mass() -> f64 {
@@ -788,6 +801,28 @@ impl Case {
         if let Some(c) = &parsed.coupling {
             if c.interval == Some(0) {
                 return Err(invalid(0..0, "coupling.interval", "must be >= 1".into()));
+            }
+            if let Some(l) = &c.lubrication {
+                for (key, v) in [("cutoff", l.cutoff), ("min_gap", l.min_gap)] {
+                    if let Some(v) = v {
+                        if !(v > 0.0 && v.is_finite()) {
+                            return Err(invalid(
+                                0..0,
+                                &format!("coupling.lubrication.{key}"),
+                                format!("must be a length > 0 (got {v})"),
+                            ));
+                        }
+                    }
+                }
+                if let (Some(c), Some(m)) = (l.cutoff, l.min_gap) {
+                    if m >= c {
+                        return Err(invalid(
+                            0..0,
+                            "coupling.lubrication.min_gap",
+                            format!("must be below the cutoff {c} (got {m})"),
+                        ));
+                    }
+                }
             }
             if !(c.virtual_mass >= 0.0 && c.virtual_mass.is_finite()) {
                 return Err(invalid(

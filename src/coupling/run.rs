@@ -115,13 +115,20 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         .ok_or_else(|| SimError::Input("no [coupling] section".into()))?;
     let (mesh, quality, mut timers, (t0, cpu0)) = crate::simulation::start_run(case, comm)?;
     crate::simulation::configure_flow_solvers(case)?;
-    crate::simulation::configure_solver(
-        case,
-        "phi_r",
-        "phi_r_",
-        None,
-        &crate::linalg::poisson_options("phi_r_"),
-    )?;
+    // With the implicit forcing the correction's right-hand side is only the small
+    // remainder of the forced flow step, and CG + BoomerAMG at rtol 1e-10 of it ran into
+    // round-off: DIVERGED_INDEFINITE_PC (ten Cate E4 at 4 cells per diameter, step 76).
+    // Smoothed aggregation stays SPD there, as for the pressure.
+    let phi_r_defaults = if coupling.forcing == ForcingKind::Implicit {
+        vec![
+            ("-phi_r_ksp_type".to_string(), Some("cg".to_string())),
+            ("-phi_r_ksp_rtol".to_string(), Some("1e-10".to_string())),
+            ("-phi_r_pc_type".to_string(), Some("gamg".to_string())),
+        ]
+    } else {
+        crate::linalg::poisson_options("phi_r_")
+    };
+    crate::simulation::configure_solver(case, "phi_r", "phi_r_", None, &phi_r_defaults)?;
     let scene = crate::particles::run::scene(case, comm)?;
     if let Some(w) = &scene.dt_warning {
         crate::log0!(rank, "meniscus: WARNING: {w}");
@@ -138,6 +145,36 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     let output = scene.output.clone();
     let dem_dt_max = scene.setup.dt;
     let mut dem = Dem::new(scene.setup);
+    if let Some(l) = &coupling.lubrication {
+        let h_min = {
+            use mpi::collective::SystemOperation;
+            use mpi::traits::CommunicatorCollectives;
+            let local = mesh.cell_volume[..mesh.n_owned]
+                .iter()
+                .fold(f64::INFINITY, |a, &v| a.min(v));
+            let mut global = 0.0f64;
+            mesh.comm
+                .all_reduce_into(&local, &mut global, SystemOperation::min());
+            global.cbrt()
+        };
+        let r_min = scene
+            .particles
+            .iter()
+            .map(|p| p.radius)
+            .fold(f64::INFINITY, f64::min);
+        let lub = crate::particles::contact::lubrication::Lubrication {
+            viscosity: settings.viscosity,
+            cutoff: l.cutoff.unwrap_or(2.0 * h_min),
+            min_gap: l.min_gap.unwrap_or(1e-3 * r_min),
+        };
+        crate::log0!(
+            rank,
+            "meniscus: lubrication correction below a gap of {:.3e} m (smallest gap {:.3e} m)",
+            lub.cutoff,
+            lub.min_gap
+        );
+        dem.lubrication = Some(lub);
+    }
     dem.add(&scene.particles);
     if coupling.virtual_mass == 0.0 {
         if let Some(w) = dt_warning(&dem, settings.viscosity, settings.dt, 0.1) {

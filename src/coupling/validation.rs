@@ -6,7 +6,11 @@
 //!   drag coefficient over a resolution ladder, the computed fluid force against the
 //!   momentum balance, and the paper's un-forced coupling at one resolution for contrast;
 //! - `drag`: the seven settling cases of paper Tables 2–3 (`cases/drag/case1..7.toml`),
-//!   terminal velocity against Brown & Lawler (Eq. 56) raw and wall-corrected.
+//!   terminal velocity against Brown & Lawler (Eq. 56) raw and wall-corrected;
+//! - `ten-cate`: the four settling experiments of ten Cate et al. (2002)
+//!   (`cases/ten-cate/e1..e4.toml`, paper section 4.1.2), velocity and gap against time
+//!   against the measured curves, peak velocity against their Table 2, and E1 again
+//!   with the lubrication correction.
 
 use std::path::Path;
 use std::time::Instant;
@@ -18,7 +22,7 @@ use crate::particles::validation::{finish, plot_xy, Outcome, Row, Series, Valida
 use crate::simulation::RunOptions;
 
 /// Names of the coupling validations.
-pub const NAMES: [&str; 2] = ["zick-homsy", "drag"];
+pub const NAMES: [&str; 3] = ["zick-homsy", "drag", "ten-cate"];
 
 /// Zick & Homsy (1982) Table 2, simple cubic array: K at solid fraction 0.027.
 const ZICK_HOMSY_K: f64 = 2.008;
@@ -30,6 +34,7 @@ pub fn run(
     out: &Path,
     cases: &Path,
     quick: bool,
+    reuse: bool,
     comm: &SimpleCommunicator,
 ) -> Result<Validation, String> {
     use mpi::traits::Communicator;
@@ -41,6 +46,7 @@ pub fn run(
     let outcome = match name {
         "zick-homsy" => zick_homsy(out, &cases.join("zick-homsy/case.toml"), quick, comm)?,
         "drag" => drag(out, cases, quick, comm)?,
+        "ten-cate" => ten_cate(out, cases, quick, reuse, comm)?,
         other => return Err(format!("unknown coupling validation `{other}`")),
     };
     finish(name, t0, outcome, (rank == 0).then_some(out))
@@ -249,22 +255,306 @@ pub fn terminal_velocity_in_duct(
 
 /// The settling velocity of particle 0 from a run's `particles.csv`: (times, vz).
 fn settling_curve(csv: &Path) -> Result<Vec<(f64, f64)>, String> {
+    Ok(track(csv)?.into_iter().map(|(t, _, vz)| (t, vz)).collect())
+}
+
+/// (time, z, v_z) of particle 0.
+type Track = Vec<(f64, f64, f64)>;
+
+/// (time, z, v_z) of particle 0 from a run's `particles.csv`.
+fn track(csv: &Path) -> Result<Track, String> {
     let text = std::fs::read_to_string(csv).map_err(|e| format!("{}: {e}", csv.display()))?;
     let mut out = Vec::new();
     for line in text.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
         if f.len() > 7 && f[1] == "0" {
-            let t: f64 = f[0]
-                .parse()
-                .map_err(|_| format!("{}: bad time", csv.display()))?;
-            let vz: f64 = f[7]
-                .parse()
-                .map_err(|_| format!("{}: bad vz", csv.display()))?;
-            out.push((t, vz));
+            let num = |k: usize, what: &str| {
+                f[k].parse::<f64>()
+                    .map_err(|_| format!("{}: bad {what} `{}`", csv.display(), f[k]))
+            };
+            out.push((num(0, "time")?, num(4, "z")?, num(7, "vz")?));
         }
     }
     Ok(out)
 }
+
+/// A two-column reference curve (comment lines `#`, one header line).
+fn reference_curve(path: &Path) -> Result<Vec<(f64, f64)>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let num = |k: usize| {
+                f.get(k)
+                    .and_then(|x| x.trim().parse::<f64>().ok())
+                    .ok_or_else(|| format!("{}: bad line `{l}`", path.display()))
+            };
+            Ok((num(0)?, num(1)?))
+        })
+        .collect()
+}
+
+/// Linear interpolation in a time series (`None` outside it).
+fn interpolate(series: &[(f64, f64)], t: f64) -> Option<f64> {
+    let k = series.partition_point(|p| p.0 < t);
+    if k == 0 {
+        return (series.first()?.0 == t).then(|| series[0].1);
+    }
+    let (a, b) = (series[k - 1], *series.get(k)?);
+    Some(a.1 + (b.1 - a.1) * (t - a.0) / (b.0 - a.0))
+}
+
+/// RMS of (computed − reference) at the reference times inside the run, and how many.
+fn rms_deviation(computed: &[(f64, f64)], reference: &[(f64, f64)]) -> (f64, usize) {
+    let d: Vec<f64> = reference
+        .iter()
+        .filter_map(|&(t, r)| interpolate(computed, t).map(|c| c - r))
+        .collect();
+    let n = d.len();
+    (
+        (d.iter().map(|x| x * x).sum::<f64>() / n.max(1) as f64).sqrt(),
+        n,
+    )
+}
+
+/// ten Cate et al. (2002), experiments E1–E4: case file, reference curve suffix.
+const TEN_CATE: [(&str, &str, &str); 4] = [
+    ("E1", "e1", "Re1_5"),
+    ("E2", "e2", "Re4_1"),
+    ("E3", "e3", "Re11_6"),
+    ("E4", "e4", "Re32_2"),
+];
+
+/// One ten Cate run: the track, wall time, cells. With `reuse`, a finished run already in
+/// `dir` (its summary.json newer than the case file) is read instead of run again.
+fn ten_cate_run(
+    case: &Case,
+    dir: &Path,
+    reuse: bool,
+    comm: &SimpleCommunicator,
+) -> Result<(Track, f64, f64), String> {
+    use mpi::traits::Communicator;
+    let summary = dir.join("summary.json");
+    let fresh = |p: &Path| -> Option<bool> {
+        let s = std::fs::metadata(p).ok()?.modified().ok()?;
+        let c = std::fs::metadata(&case.path).ok()?.modified().ok()?;
+        Some(s > c)
+    };
+    let (wall, cells) = if reuse && fresh(&summary) == Some(true) {
+        let text =
+            std::fs::read_to_string(&summary).map_err(|e| format!("{}: {e}", summary.display()))?;
+        let v: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", summary.display()))?;
+        (
+            v["wall_s"].as_f64().unwrap_or(f64::NAN),
+            v["cells"].as_f64().unwrap_or(f64::NAN),
+        )
+    } else {
+        let opts = RunOptions {
+            out: Some(dir.to_path_buf()),
+            write_fields: None,
+            variant: None,
+            progress: false,
+        };
+        let s = crate::simulation::run(case, comm, &opts)
+            .map_err(|e| format!("{}: {e}", case.path.display()))?;
+        (s.wall_s, s.cells as f64)
+    };
+    let t = if comm.rank() == 0 {
+        track(&dir.join("particles.csv"))?
+    } else {
+        vec![(0.0, 0.0, 0.0)]
+    };
+    Ok((t, wall, cells))
+}
+
+fn ten_cate(
+    out: &Path,
+    cases: &Path,
+    quick: bool,
+    reuse: bool,
+    comm: &SimpleCommunicator,
+) -> Result<Outcome, String> {
+    use mpi::traits::Communicator;
+    let reference = cases.join("../../shared/reference");
+    let table = reference.join("tencate2002_terminal_velocities.csv");
+    let text = std::fs::read_to_string(&table).map_err(|e| format!("{}: {e}", table.display()))?;
+    // case,Re_nominal,rho_f,mu_f,u_inf,u_max_exp,...
+    let u_max_exp = |name: &str| -> Result<f64, String> {
+        text.lines()
+            .find(|l| l.starts_with(&format!("{name},")))
+            .and_then(|l| l.split(',').nth(5))
+            .and_then(|x| x.parse().ok())
+            .ok_or_else(|| format!("{}: no u_max_exp for {name}", table.display()))
+    };
+    let which: &[usize] = if quick { &[3] } else { &[0, 1, 2, 3] };
+    let mut rows = Vec::new();
+    let (mut v_series, mut g_series): (Vec<Series>, Vec<Series>) = (Vec::new(), Vec::new());
+    let mut gap_rms_e1 = None;
+    for &k in which {
+        let (name, file, tag) = TEN_CATE[k];
+        let path = cases.join(format!("ten-cate/{file}.toml"));
+        let mut case = Case::load(&path).map_err(|e| e.to_string())?;
+        let d = 0.015;
+        if quick {
+            // 4 cells per diameter, the acceleration phase only.
+            let mut p = case.mesh_parameters.clone();
+            p.insert("h".into(), 0.00375);
+            p.insert("z0".into(), 0.00375);
+            case = case.with_mesh(None, p);
+            if let Some(f) = case.flow.as_mut() {
+                f.end_time = QUICK_TEN_CATE_END;
+            }
+        }
+        let v_ref: Vec<(f64, f64)> =
+            reference_curve(&reference.join(format!("tencate2002_{tag}_velocity.csv")))?;
+        let g_ref: Vec<(f64, f64)> =
+            reference_curve(&reference.join(format!("tencate2002_{tag}_gap.csv")))?;
+        let u_max = u_max_exp(name)?;
+        let mut variants = vec![(false, out.join(file))];
+        if k == 0 && !quick {
+            variants.push((true, out.join("e1-lubrication")));
+        }
+        for (lub, dir) in variants {
+            let mut c = case.clone();
+            if lub {
+                if let Some(cp) = c.file.coupling.as_mut() {
+                    cp.lubrication = Some(Default::default());
+                }
+            }
+            let (tr, wall, cells) = ten_cate_run(&c, &dir, reuse, comm)?;
+            if comm.rank() != 0 {
+                continue;
+            }
+            let label = if lub {
+                format!("{name} + lubrication")
+            } else {
+                name.to_string()
+            };
+            let v: Vec<(f64, f64)> = tr.iter().map(|&(t, _, vz)| (t, vz)).collect();
+            let radius = d / 2.0;
+            let g: Vec<(f64, f64)> = tr.iter().map(|&(t, z, _)| (t, (z - radius) / d)).collect();
+            let peak = v.iter().map(|x| -x.1).fold(0.0, f64::max);
+            if quick {
+                // Short of the peak: the velocity reached, against the measured curve.
+                let (t_end, u_end) = v.last().copied().unwrap_or((0.0, f64::NAN));
+                let u_exp = interpolate(&v_ref, t_end).unwrap_or(f64::NAN);
+                rows.push(Row::relative(
+                    format!("{label}: velocity at t = {t_end} s vs the measured curve, {cells:.0} cells"),
+                    -u_end,
+                    -u_exp,
+                    QUICK_TEN_CATE_TOL,
+                    wall,
+                ));
+            } else {
+                rows.push(Row::relative(
+                    format!(
+                        "{label}: peak settling velocity vs experiment (Table 2), {cells:.0} cells"
+                    ),
+                    peak,
+                    u_max,
+                    0.05,
+                    wall,
+                ));
+            }
+            let (rv, nv) = rms_deviation(&v, &v_ref);
+            rows.push(Row {
+                label: format!("{label}: velocity curve, RMS deviation / u_max at {nv} points"),
+                value: rv,
+                reference: u_max,
+                error: rv / u_max,
+                tolerance: if quick {
+                    QUICK_TEN_CATE_TOL
+                } else {
+                    f64::INFINITY
+                },
+                wall_s: 0.0,
+            });
+            if !quick {
+                let (rg, ng) = rms_deviation(&g, &g_ref);
+                rows.push(Row {
+                    label: format!("{label}: gap curve h/d, RMS deviation at {ng} points"),
+                    value: rg,
+                    reference: 0.0,
+                    error: rg,
+                    tolerance: f64::INFINITY,
+                    wall_s: 0.0,
+                });
+                if k == 0 {
+                    match gap_rms_e1 {
+                        None => gap_rms_e1 = Some(rg),
+                        Some(without) => rows.push(Row {
+                            label: "E1: gap RMS with lubrication / without (must be < 1)".into(),
+                            value: rg,
+                            reference: without,
+                            error: rg / without,
+                            tolerance: 1.0,
+                            wall_s: 0.0,
+                        }),
+                    }
+                }
+            }
+            v_series.push((
+                format!("{label} meniscus"),
+                v.iter().map(|&(t, u)| (t, -u)).collect(),
+                true,
+            ));
+            g_series.push((format!("{label} meniscus"), g, true));
+        }
+        v_series.push((
+            format!("{name} experiment"),
+            v_ref.iter().map(|&(t, u)| (t, -u)).collect(),
+            false,
+        ));
+        g_series.push((format!("{name} experiment"), g_ref, false));
+    }
+    let plot = if comm.rank() == 0 {
+        let p = out.join("ten_cate_velocity.png");
+        plot_xy(
+            &p,
+            "ten Cate et al. (2002): settling velocity of a 15 mm sphere",
+            "t [s]",
+            "-u_z [m/s]",
+            &v_series,
+            false,
+            false,
+            None,
+        )?;
+        plot_xy(
+            &out.join("ten_cate_gap.png"),
+            "ten Cate et al. (2002): gap between the sphere and the bottom",
+            "t [s]",
+            "h / d",
+            &g_series,
+            false,
+            false,
+            None,
+        )?;
+        Some(p)
+    } else {
+        None
+    };
+    Ok((
+        format!(
+            "ten Cate et al. (2002) settling sphere d = 15 mm, 1120 kg/m3, box 100 x 100 x 160 mm, four fluids (paper Table 5): \
+             peak velocity against the experiment's Table 2 (5 %), velocity and gap against the measured curves{}",
+            if quick {
+                format!("; quick: E4 at 4 cells per diameter to t = {QUICK_TEN_CATE_END} s, velocity reached and curve within {:.0} % of u_max", 100.0 * QUICK_TEN_CATE_TOL)
+            } else {
+                "; E1 also with the lubrication correction".into()
+            }
+        ),
+        rows,
+        plot,
+    ))
+}
+
+/// The quick ten Cate variant: E4 to this time [s] (the acceleration phase).
+const QUICK_TEN_CATE_END: f64 = 0.4;
+/// Its tolerance (peak so far and curve RMS, relative to u_max).
+const QUICK_TEN_CATE_TOL: f64 = 0.10;
 
 /// Paper Tables 2–3: the seven viscosities, and the paper's own terminal velocities
 /// (Table 4) for the comparison column.

@@ -36,6 +36,7 @@
 //! (domain decomposition with ghost particles) is future work.
 
 use super::contact::hertz_mindlin::hertz_mindlin;
+use super::contact::lubrication::Lubrication;
 use super::contact::van_der_waals::VanDerWaals;
 use super::contact::ContactGeometry;
 use super::material::{Material, PairLaw, PairProps};
@@ -366,6 +367,8 @@ pub struct Dem {
     pub fluid_density: f64,
     /// Van der Waals model.
     pub van_der_waals: Option<VanDerWaals>,
+    /// Lubrication correction (set by a coupled run; `None` otherwise).
+    pub lubrication: Option<Lubrication>,
     /// Free axes.
     pub constraint: Constraint,
     /// Time step [s].
@@ -420,6 +423,7 @@ impl Dem {
             gravity: setup.gravity,
             fluid_density: setup.fluid_density,
             van_der_waals: setup.van_der_waals,
+            lubrication: None,
             constraint: setup.constraint,
             dt: setup.dt,
             time: 0.0,
@@ -484,8 +488,10 @@ impl Dem {
         }
     }
 
+    /// Largest surface gap with a non-contact force.
     fn range(&self) -> f64 {
-        self.van_der_waals.map(|v| v.range).unwrap_or(0.0)
+        let vdw = self.van_der_waals.map(|v| v.range).unwrap_or(0.0);
+        vdw.max(self.lubrication.map(|l| l.cutoff).unwrap_or(0.0))
     }
 
     fn check_escaped(&self) -> Result<(), DemError> {
@@ -753,6 +759,7 @@ impl Dem {
     fn forces(&mut self) -> Result<(), DemError> {
         let dt = self.dt;
         let nm = self.materials.len();
+        let range = self.range();
         let p = &mut self.particles;
         let n = p.len();
         let g = self.gravity;
@@ -769,7 +776,7 @@ impl Dem {
         // (particle, other particle or wall, overlap, ratio); named only if it fails.
         let mut worst: Option<(usize, Contact, f64, f64)> = None;
         let vdw = self.van_der_waals;
-        let range = vdw.map(|v| v.range).unwrap_or(0.0);
+        let lub = self.lubrication;
         for k in 0..self.pair_i.len() {
             let (i, j) = (self.pair_i[k] as usize, self.pair_j[k] as usize);
             let dx = p.x[i] - p.x[j] + self.pair_shift[k];
@@ -817,6 +824,15 @@ impl Dem {
             if let Some(v) = &vdw {
                 if let Some(fa) = v.particle_particle(-overlap, ri, rj) {
                     fi -= fa * nrm;
+                }
+            }
+            if let Some(l) = &lub {
+                let (mi, mj) = (p.mass[i] + p.virtual_mass[i], p.mass[j] + p.virtual_mass[j]);
+                let v_n = (p.v[i] - p.v[j]).dot(&nrm);
+                if let Some(fl) =
+                    l.force(-overlap, ri * rj / (ri + rj), v_n, mi * mj / (mi + mj), dt)
+                {
+                    fi += fl * nrm;
                 }
             }
             p.f[i] += fi;
@@ -885,6 +901,12 @@ impl Dem {
                 if let Some(v) = &vdw {
                     if let Some(fa) = v.particle_wall(pt.distance - ri, ri) {
                         fi -= fa * nrm;
+                    }
+                }
+                if let Some(l) = &lub {
+                    let m = p.mass[i] + p.virtual_mass[i];
+                    if let Some(fl) = l.force(pt.distance - ri, ri, p.v[i].dot(&nrm), m, dt) {
+                        fi += fl * nrm;
                     }
                 }
                 p.f[i] += fi;

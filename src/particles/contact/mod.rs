@@ -3,9 +3,11 @@
 //! interaction); the caller sums them and applies Newton's third law.
 //!
 //! - [`hertz_mindlin`]: elastic–dissipative contact with tangential history;
-//! - [`van_der_waals`]: non-contact attraction (paper Eqs. A.1–A.3).
+//! - [`van_der_waals`]: non-contact attraction (paper Eqs. A.1–A.3);
+//! - [`lubrication`]: squeeze-film force below the resolved gap (coupled runs).
 
 pub mod hertz_mindlin;
+pub mod lubrication;
 pub mod van_der_waals;
 
 use super::Vec3;
