@@ -145,7 +145,7 @@ pub fn run(
         crate::log0!(rank, "study: level {}/{} ({label})", k + 1, rungs.len());
         let opts = RunOptions {
             out: Some(out.join(format!("level{k}"))),
-            write_fields: Some(true),
+            write_fields: None,
             variant: None,
             progress: false,
         };

@@ -302,3 +302,91 @@ fn ten_cate_quick_validation_passes() {
     assert!(d.join("v/ten_cate_velocity.png").exists());
     assert!(d.join("v/ten_cate_gap.png").exists());
 }
+
+/// Goal (issue 5, hard cases): a sphere resting on the bottom wall with a second one
+/// resting on it (two spheres in contact, ρp/ρf = 1.5, the forced regions touching) stay
+/// put: no NaN; the speeds, which start like a free sphere's while the soft contacts
+/// load, stay below the free settling speed (1.1 mm/s) and decay to under 10 % of it in
+/// 4 ms; wall and pair penetrations stay below 1 % of the radius (the DEM's own limit is
+/// 25 %). Before the forcing left wall and contact cells free, the resting sphere's
+/// velocity grew ×10 per step.
+#[test]
+fn resting_sphere_and_two_in_contact_stay_at_rest() {
+    let d = tmpdir("resting");
+    let r = 0.001;
+    let text = std::fs::read_to_string(root().join("cases/settling-stability/case.toml"))
+        .unwrap()
+        .replace(
+            "../../meshes/settling_box.geo",
+            s(&root().join("meshes/settling_box.geo")),
+        )
+        .replace("density = 3000.0", "density = 1500.0")
+        .replace(
+            "end_time = 0.01",
+            "end_time = 0.004\nwrite_interval = 0.0002",
+        )
+        .replace(
+            "positions = [[0.004, 0.004, 0.008]]",
+            &format!(
+                "positions = [[0.004, 0.004, {r}], [0.004, 0.004, {}]]",
+                3.0 * r
+            ),
+        )
+        + "\n[output]\nfields = false\n";
+    let c = d.join("case.toml");
+    std::fs::write(&c, text).unwrap();
+    let out = meniscus(&[
+        "run",
+        s(&c),
+        "--param",
+        "h=0.000333",
+        "--out",
+        s(&d.join("o")),
+    ]);
+    run_ok(&out, &d.join("o"));
+    let csv = std::fs::read_to_string(d.join("o/particles.csv")).unwrap();
+    // time,id,x,y,z,vx,vy,vz,...
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').take(8).map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert!(rows.len() >= 10, "{} rows", rows.len());
+    let free_speed = 1.1e-3;
+    let n = rows.len() / 2;
+    for (k, t) in rows.chunks(2).enumerate() {
+        let (a, b) = if t[0][1] == 0.0 {
+            (&t[0], &t[1])
+        } else {
+            (&t[1], &t[0])
+        };
+        for p in [a, b] {
+            assert!(p.iter().all(|x| x.is_finite()), "{p:?}");
+            let speed = (p[5] * p[5] + p[6] * p[6] + p[7] * p[7]).sqrt();
+            let limit = if k + 1 == n {
+                0.1 * free_speed
+            } else {
+                free_speed
+            };
+            assert!(
+                speed < limit,
+                "t = {}: particle {} at {speed} m/s",
+                p[0],
+                p[1]
+            );
+        }
+        assert!(
+            r - a[4] < 0.01 * r,
+            "wall penetration {} at t = {}",
+            r - a[4],
+            a[0]
+        );
+        let gap = ((b[2] - a[2]).powi(2) + (b[3] - a[3]).powi(2) + (b[4] - a[4]).powi(2)).sqrt();
+        assert!(
+            2.0 * r - gap < 0.01 * r,
+            "pair penetration {} at t = {}",
+            2.0 * r - gap,
+            a[0]
+        );
+    }
+}

@@ -406,6 +406,18 @@ pub struct CouplingSection {
     /// `[coupling.lubrication]`: the lubrication correction below the resolved gap
     /// ([`crate::particles::contact::lubrication`]); absent: off.
     pub lubrication: Option<LubricationSection>,
+    /// `[coupling.reference]`: published values the run reports its error against
+    /// (`*_error` metrics, for `meniscus study`).
+    pub reference: Option<CouplingReference>,
+}
+
+/// `[coupling.reference]`.
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CouplingReference {
+    /// Peak settling speed of particle 0 along gravity [m/s]: the run reports
+    /// `peak_settling_velocity_error`, relative.
+    pub peak_settling_velocity: Option<f64>,
 }
 
 /// `[coupling.lubrication]`.
@@ -822,6 +834,15 @@ impl Case {
                             format!("must be below the cutoff {c} (got {m})"),
                         ));
                     }
+                }
+            }
+            if let Some(u) = c.reference.and_then(|r| r.peak_settling_velocity) {
+                if !(u > 0.0 && u.is_finite()) {
+                    return Err(invalid(
+                        0..0,
+                        "coupling.reference.peak_settling_velocity",
+                        format!("must be a speed > 0 (got {u})"),
+                    ));
                 }
             }
             if !(c.virtual_mass >= 0.0 && c.virtual_mass.is_finite()) {

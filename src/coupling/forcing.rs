@@ -99,11 +99,31 @@ impl Forcing {
         }
         let chi = STIFFNESS * rho / dt;
         let rigid = |i: usize, at: &Vec3| v[i] + w[i].cross(&(at - x[i]));
-        // Solid cells first (marked 1), then their neighbours outside (marked 2).
+        // Solid cells first (marked 1), then their neighbours outside (marked 2). Left
+        // free (marked 3): cells on the domain boundary and solid cells beside a solid
+        // cell of another particle. There the rigid motion is incompatible with
+        // continuity (a sphere resting on a wall, two in contact: the forced cells would
+        // have to move into the wall or into each other), and the pressure that the
+        // projection needs to override the stiff forcing made the force on the particles
+        // explode (velocities ×10 per step in the resting test).
+        let on_boundary = |c: usize| mesh.faces_of(c).iter().any(|&f| f >= mesh.n_internal);
         let mut solid = Vec::new();
+        let mut free = Vec::new();
         for &c in candidates {
             let Some(i) = owner_of(c) else { continue };
-            if signed_gap(&mesh.cell_centre[c], &x[i], radius[i]) < 0.0 && self.mark[c] == 0 {
+            if signed_gap(&mesh.cell_centre[c], &x[i], radius[i]) >= 0.0 || self.mark[c] != 0 {
+                continue;
+            }
+            let contested = mesh.faces_of(c).iter().any(|&f| {
+                f < mesh.n_internal && {
+                    let (n, xn) = across(mesh, c, f);
+                    owner_of(n).is_some_and(|j| j != i && signed_gap(&xn, &x[j], radius[j]) < 0.0)
+                }
+            });
+            if contested || on_boundary(c) {
+                self.mark[c] = 3;
+                free.push(c);
+            } else {
                 self.mark[c] = 1;
                 solid.push((c, i));
             }
@@ -121,7 +141,10 @@ impl Forcing {
                     continue;
                 }
                 let (n, xn) = across(mesh, c, f);
-                if n >= mesh.n_owned || self.mark[n] != 0 || signed_gap(&xn, &x[i], radius[i]) < 0.0
+                if n >= mesh.n_owned
+                    || self.mark[n] != 0
+                    || signed_gap(&xn, &x[i], radius[i]) < 0.0
+                    || on_boundary(n)
                 {
                     continue;
                 }
@@ -143,7 +166,7 @@ impl Forcing {
             } else {
                 continue;
             };
-            if self.mark[n] != 0 {
+            if self.mark[n] != 0 || on_boundary(n) {
                 continue;
             }
             let (_, ghost_at) = across(mesh, n, f);
@@ -155,7 +178,7 @@ impl Forcing {
                 self.interface_cell(b, mesh, n, Vec3::zeros(), i, x, radius, chi, &rigid);
             }
         }
-        for &c in &b.cells {
+        for &c in b.cells.iter().chain(&free) {
             self.mark[c] = 0;
         }
         b.stencil_start.push(b.stencil_face.len());

@@ -266,6 +266,11 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     let mut last_log = Instant::now();
     let mut dem_s = 0.0;
     let mut steps = 0usize;
+    // Peak settling speed of particle 0 along gravity.
+    let down = Vec3::from(settings.gravity)
+        .try_normalize(0.0)
+        .unwrap_or(Vec3::zeros());
+    let mut peak_settling = 0.0f64;
     let result: Result<(), SimError> = (|| {
         while t < settings.end_time * (1.0 - 1e-12) {
             let (step_dt, why) =
@@ -377,6 +382,9 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
                 update_vf(&dem, &mut vf)?;
             }
             substeps += ic;
+            if let Some(k) = dem.index_of(0) {
+                peak_settling = peak_settling.max(dem.particles.v[k].dot(&down));
+            }
             t += step_dt;
             steps += 1;
             if settings.max_courant.is_some() && why != crate::step::DtReason::Output {
@@ -422,6 +430,16 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     metrics.insert("phi_r_iterations".to_string(), phi_its as f64);
     metrics.insert("max_continuity_error".to_string(), max_cont);
     metrics.insert("particles".to_string(), dem.particles.len() as f64);
+    metrics.insert(
+        "particle0_peak_settling_velocity".to_string(),
+        peak_settling,
+    );
+    if let Some(u) = coupling.reference.and_then(|r| r.peak_settling_velocity) {
+        metrics.insert(
+            "peak_settling_velocity_error".to_string(),
+            (peak_settling - u).abs() / u,
+        );
+    }
     // Volume-averaged (superficial) velocity of the whole domain, particles included.
     let (mut mom, mut vol) = (Vec3::zeros(), 0.0);
     for c in 0..mesh.n_owned {

@@ -389,7 +389,8 @@ fn ten_cate(
             .and_then(|x| x.parse().ok())
             .ok_or_else(|| format!("{}: no u_max_exp for {name}", table.display()))
     };
-    let which: &[usize] = if quick { &[3] } else { &[0, 1, 2, 3] };
+    // E3 last: its run is also level 2 of the study (`--reuse` can pick it up).
+    let which: &[usize] = if quick { &[3] } else { &[3, 0, 1, 2] };
     let mut rows = Vec::new();
     let (mut v_series, mut g_series): (Vec<Series>, Vec<Series>) = (Vec::new(), Vec::new());
     let mut gap_rms_e1 = None;

@@ -135,14 +135,11 @@ pub struct ParticleSet {
     pub virtual_mass: Vec<f64>,
     /// Virtual moment of inertia $I_v$ [kg m²]; zero otherwise.
     pub virtual_inertia: Vec<f64>,
-    /// Mean acceleration over the last coupling step [m/s²] (the explicit side of the
-    /// virtual-mass term).
+    /// Acceleration of the last coupling step by the non-contact forces [m/s²] (the
+    /// explicit side of the virtual-mass term).
     pub accel: Vec<Vec3>,
-    /// Mean angular acceleration over the last coupling step [1/s²].
+    /// Angular acceleration of the last coupling step by the external torque [1/s²].
     pub alpha: Vec<Vec3>,
-    /// Velocity and angular velocity at the start of the current coupling step.
-    v0: Vec<Vec3>,
-    w0: Vec<Vec3>,
 }
 
 /// One particle to add.
@@ -192,8 +189,6 @@ impl ParticleSet {
         self.virtual_inertia.push(0.0);
         self.accel.push(Vec3::zeros());
         self.alpha.push(Vec3::zeros());
-        self.v0.push(p.v);
-        self.w0.push(p.w);
     }
 
     fn permute(&mut self, order: &[u32]) {
@@ -218,8 +213,6 @@ impl ParticleSet {
         take(&mut self.virtual_inertia, order);
         take(&mut self.accel, order);
         take(&mut self.alpha, order);
-        take(&mut self.v0, order);
-        take(&mut self.w0, order);
     }
 }
 
@@ -1010,23 +1003,28 @@ impl Dem {
     }
 
     /// Advances one CFD step of length `dt_cfd` in exactly `ic` DEM sub-steps (a case's
-    /// `[coupling] interval`), then records each particle's mean acceleration over the
-    /// step for the virtual-mass term ([`Dem::set_virtual_mass`]).
+    /// `[coupling] interval`), then records each particle's acceleration by the
+    /// non-contact forces over the step for the virtual-mass term
+    /// ([`Dem::set_virtual_mass`]).
     pub fn advance_sub_steps(&mut self, dt_cfd: f64, ic: u64) -> Result<(), DemError> {
         self.dt = dt_cfd / ic.max(1) as f64;
-        {
-            let p = &mut self.particles;
-            p.v0.copy_from_slice(&p.v);
-            p.w0.copy_from_slice(&p.w);
-        }
         for _ in 0..ic.max(1) {
             self.advance()?;
         }
-        // Storage order may have changed in a rebuild; v0/w0 were permuted along.
+        // a* = (F_ext + W + m_v a*_old) / (m + m_v): for a free particle exactly its mean
+        // acceleration over the step; contacts are left out, so that a particle held by a
+        // wall or a neighbour does not feed its contact impulses back through m_v a*.
+        let g = self.gravity;
         let p = &mut self.particles;
         for k in 0..p.len() {
-            p.accel[k] = (p.v[k] - p.v0[k]) / dt_cfd;
-            p.alpha[k] = (p.w[k] - p.w0[k]) / dt_cfd;
+            if p.virtual_mass[k] == 0.0 {
+                continue;
+            }
+            let buoy = self.fluid_density * 4.0 / 3.0 * std::f64::consts::PI * p.radius[k].powi(3);
+            let f = p.f_ext[k] + (p.mass[k] - buoy) * g + p.virtual_mass[k] * p.accel[k];
+            p.accel[k] = f / (p.mass[k] + p.virtual_mass[k]);
+            let t = p.t_ext[k] + p.virtual_inertia[k] * p.alpha[k];
+            p.alpha[k] = t / (p.inertia[k] + p.virtual_inertia[k]);
         }
         // The virtual-mass term uses the new accelerations.
         self.forces_valid = false;
@@ -1040,8 +1038,9 @@ impl Dem {
     ///
     /// $$(m_p + m_v)\,\frac{dU}{dt} = F_{fluid} + F_{contact} + W + m_v\,a^{*},$$
     ///
-    /// the right-hand side with $a^*$, the particle's mean acceleration over the previous
-    /// coupling step. The two sides cancel as the acceleration settles, so steady motion is
+    /// the right-hand side with $a^*$, the acceleration the non-contact forces gave the
+    /// particle over the previous coupling step (for a free particle its mean
+    /// acceleration). The two sides cancel as the acceleration settles, so steady motion is
     /// unchanged, while the fluid's reaction to a velocity change, which the explicit force
     /// hands over one CFD step late, is damped: for a delayed reaction $-M\,\Delta U/\Delta t$
     /// the step's amplification is $(m_v - M)/(m_p + m_v)$, stable once
