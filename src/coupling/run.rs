@@ -104,7 +104,7 @@ fn dt_warning(dem: &Dem, viscosity: f64, dt: f64, limit: f64) -> Option<String> 
 /// Runs a coupled case. Collective.
 pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<Summary, SimError> {
     let rank = comm.rank();
-    let settings = case
+    let mut settings = case
         .flow
         .clone()
         .ok_or_else(|| SimError::Input("no [flow] section".into()))?;
@@ -350,6 +350,28 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
                     dem.set_virtual_mass(&m_v);
                     if let Some(w) = dt_warning(&dem, settings.viscosity, step_dt, 0.25) {
                         crate::log0!(rank, "meniscus: WARNING: {w}");
+                    }
+                    // An adaptive step (max_courant) must not grow past the same limit:
+                    // in drag case 1 it grew to 0.45 (m + m_v)/(6 pi mu R) and the
+                    // settling velocity went erratic.
+                    if settings.max_courant.is_some() {
+                        let p = &dem.particles;
+                        let limit = (0..p.len())
+                            .map(|k| {
+                                0.25 * (p.mass[k] + p.virtual_mass[k])
+                                    / (6.0
+                                        * std::f64::consts::PI
+                                        * settings.viscosity
+                                        * p.radius[k])
+                            })
+                            .fold(f64::INFINITY, f64::min);
+                        if limit < settings.max_dt {
+                            crate::log0!(
+                                rank,
+                                "meniscus: adaptive CFD dt capped at {limit:.3e} s = 0.25 (m + m_v)/(6 pi mu R) (explicit fluid force)"
+                            );
+                            settings.max_dt = limit;
+                        }
                     }
                     let p = &dem.particles;
                     let ratio = m_v[0]
