@@ -117,19 +117,15 @@ fn coupling_case_checks() {
     assert!(!d.join("o").exists());
 }
 
-/// Goal: the resolved coupling reproduces Stokes flow through a cubic array of spheres
-/// (Zick & Homsy 1982) at 6 cells per diameter within the validation's tolerance (15 %
-/// on the superficial velocity, 2 % on the force against the momentum balance), and the
-/// paper's un-forced coupling is reported beside it.
-#[test]
-fn zick_homsy_quick_validation_passes() {
-    let d = tmpdir("zh-quick");
+/// Runs `meniscus validate NAME --quick` into `dir`, asserts it passed, and returns the
+/// rows of its validation.json.
+fn quick_validation(name: &str, dir: &std::path::Path) -> Vec<serde_json::Value> {
     let out = meniscus(&[
         "validate",
-        "zick-homsy",
+        name,
         "--quick",
         "--out",
-        s(&d.join("v")),
+        s(&dir.join("v")),
         "--cases",
         s(&root().join("cases")),
     ]);
@@ -140,10 +136,20 @@ fn zick_homsy_quick_validation_passes() {
         String::from_utf8_lossy(&out.stderr)
     );
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("v/validation.json")).unwrap())
+        serde_json::from_str(&std::fs::read_to_string(dir.join("v/validation.json")).unwrap())
             .unwrap();
     assert_eq!(json["pass"], true);
-    let rows = json["rows"].as_array().unwrap();
+    json["rows"].as_array().unwrap().clone()
+}
+
+/// Goal: the resolved coupling reproduces Stokes flow through a cubic array of spheres
+/// (Zick & Homsy 1982) at 6 cells per diameter within the validation's tolerance (15 %
+/// on the superficial velocity, 2 % on the force against the momentum balance), and the
+/// paper's un-forced coupling is reported beside it.
+#[test]
+fn zick_homsy_quick_validation_passes() {
+    let d = tmpdir("zh-quick");
+    let rows = quick_validation("zick-homsy", &d);
     let err = |label: &str| {
         rows.iter()
             .find(|r| r["label"].as_str().unwrap().starts_with(label))
@@ -275,28 +281,9 @@ fn near_neutral_and_buoyant_spheres_settle_and_rise_stably() {
 #[test]
 fn ten_cate_quick_validation_passes() {
     let d = tmpdir("tc-quick");
-    let out = meniscus(&[
-        "validate",
-        "ten-cate",
-        "--quick",
-        "--out",
-        s(&d.join("v")),
-        "--cases",
-        s(&root().join("cases")),
-    ]);
-    let text = String::from_utf8_lossy(&out.stdout).to_string();
-    assert!(
-        out.status.success(),
-        "{text}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("v/validation.json")).unwrap())
-            .unwrap();
-    assert_eq!(json["pass"], true);
-    let rows = json["rows"].as_array().unwrap();
+    let rows = quick_validation("ten-cate", &d);
     assert_eq!(rows.len(), 2, "{rows:?}");
-    for r in rows {
+    for r in &rows {
         assert!(r["error"].as_f64().unwrap() < 0.10, "{r}");
     }
     assert!(d.join("v/ten_cate_velocity.png").exists());

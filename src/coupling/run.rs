@@ -346,8 +346,8 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
                     &settings,
                     step_dt,
                 );
+                dem.set_virtual_mass(&m_v);
                 if steps == 0 && !m_v.is_empty() {
-                    dem.set_virtual_mass(&m_v);
                     if let Some(w) = dt_warning(&dem, settings.viscosity, step_dt, 0.25) {
                         crate::log0!(rank, "meniscus: WARNING: {w}");
                     }
@@ -385,7 +385,6 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
                         coupling.virtual_mass
                     );
                 }
-                dem.set_virtual_mass(&m_v);
             }
             dem.particles.f_ext.copy_from_slice(&force);
             dem.particles.t_ext.copy_from_slice(&torque);
