@@ -44,6 +44,18 @@ impl DtReason {
     }
 }
 
+/// The step chosen by [`choose_dt`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepSize {
+    /// The step to take.
+    pub dt: f64,
+    /// Why it has that size.
+    pub why: DtReason,
+    /// The step the limits allow before landing on the output time: the `last_dt` of the
+    /// next call (so that landing does not hold back the growth).
+    pub target: f64,
+}
+
 /// The next step size: the one place dt is decided.
 pub fn choose_dt(
     flow: &Flow,
@@ -51,8 +63,8 @@ pub fn choose_dt(
     settings: &FlowSettings,
     last_dt: f64,
     until: f64,
-) -> (f64, DtReason) {
-    let (mut dt, mut why) = match settings.max_courant {
+) -> StepSize {
+    let (dt, mut why) = match settings.max_courant {
         None => (settings.dt, DtReason::Fixed),
         Some(co_max) => {
             let co = flow.courant(mesh, last_dt);
@@ -72,14 +84,24 @@ pub fn choose_dt(
             pick
         }
     };
-    // Land exactly on the next output time or the end (`until` is the time left).
-    if dt >= until * (1.0 - 1e-9) {
-        if (dt - until).abs() > 1e-9 * until {
-            why = DtReason::Output;
-        }
-        dt = until;
+    // Land exactly on the next output time or the end (`until` is the time left), spreading
+    // the time left evenly over the steps it needs: a sliver of a step after full ones kicks
+    // a resolved particle (the fluid held in its cells answers the previous step's
+    // acceleration over the new, short step: a force x dt_prev / dt).
+    let spread = land(dt, until);
+    if (spread - dt).abs() > 1e-9 * dt {
+        why = DtReason::Output;
     }
-    (dt, why)
+    StepSize {
+        dt: spread,
+        why,
+        target: dt,
+    }
+}
+
+/// The step that reaches `until` in equal steps no longer than `dt` (to 1e-9).
+fn land(dt: f64, until: f64) -> f64 {
+    until / (until / dt * (1.0 - 1e-9)).ceil().max(1.0)
 }
 
 /// One coupled step of size `dt`.
@@ -90,4 +112,31 @@ pub fn advance(
     timers: &mut Timers,
 ) -> Result<StepReport, SimError> {
     flow.step(mesh, dt, timers)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::land;
+
+    #[test]
+    fn the_time_left_is_spread_evenly() {
+        // A whole number of steps: unchanged (round-off tolerated).
+        assert!((land(0.1, 0.3) - 0.1).abs() < 1e-15);
+        assert!((land(0.1, 0.3 * (1.0 + 1e-12)) - 0.1).abs() < 1e-12);
+        // 2.05 steps left: three steps of 0.0683, not two full ones and a sliver of 0.005.
+        assert!((land(0.1, 0.205) - 0.205 / 3.0).abs() < 1e-15);
+        // Less than one step left: land on it.
+        assert_eq!(land(0.1, 0.04), 0.04);
+        // Consecutive steps never differ by more than (n + 1) / n.
+        let (dt, mut left, mut last) = (0.37, 5.0, f64::NAN);
+        while left > 1e-12 {
+            let s = land(dt, left);
+            assert!(
+                s <= dt && (last.is_nan() || (s - last).abs() < 1e-12),
+                "{s} after {last}"
+            );
+            last = s;
+            left -= s;
+        }
+    }
 }

@@ -273,8 +273,8 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     let mut peak_settling = 0.0f64;
     let result: Result<(), SimError> = (|| {
         while t < settings.end_time * (1.0 - 1e-12) {
-            let (step_dt, why) =
-                crate::step::choose_dt(&flow, &mesh, &settings, dt, next_write - t);
+            let step = crate::step::choose_dt(&flow, &mesh, &settings, dt, next_write - t);
+            let step_dt = step.dt;
             if implicit {
                 let p = &dem.particles;
                 let owner = |c: usize| {
@@ -408,8 +408,8 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
             }
             t += step_dt;
             steps += 1;
-            if settings.max_courant.is_some() && why != crate::step::DtReason::Output {
-                dt = step_dt;
+            if settings.max_courant.is_some() {
+                dt = step.target;
             }
             if opts.progress
                 && (last_log.elapsed().as_secs_f64() > 2.0
