@@ -53,6 +53,41 @@ pub struct Forcing {
     mark: Vec<u8>,
 }
 
+/// Interface cells closer than this many cell sizes to another particle's surface are
+/// left unforced.
+pub const GAP_CELLS: f64 = 2.0;
+
+/// For every particle, the others whose surface comes within a few cell sizes of its own
+/// (sort and sweep along x; the margin is 2 [`GAP_CELLS`] of the largest candidate cell,
+/// so that the per-cell test against [`GAP_CELLS`] of the cell's own size never misses
+/// a pair).
+fn near_pairs(candidates: &[usize], mesh: &Mesh, x: &[Vec3], radius: &[f64]) -> Vec<Vec<usize>> {
+    let n = x.len();
+    let mut near = vec![Vec::new(); n];
+    if n < 2 {
+        return near;
+    }
+    let h = candidates
+        .iter()
+        .map(|&c| mesh.cell_volume[c].cbrt())
+        .fold(0.0, f64::max);
+    let margin = 2.0 * GAP_CELLS * h;
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| (x[a].x - radius[a]).total_cmp(&(x[b].x - radius[b])));
+    for (k, &i) in order.iter().enumerate() {
+        for &j in &order[k + 1..] {
+            if x[j].x - radius[j] > x[i].x + radius[i] + margin {
+                break;
+            }
+            if (x[i] - x[j]).norm() - radius[i] - radius[j] < margin {
+                near[i].push(j);
+                near[j].push(i);
+            }
+        }
+    }
+    near
+}
+
 /// Distance of `x` from the surface of the sphere (`centre`, `radius`); negative inside.
 fn signed_gap(x: &Vec3, centre: &Vec3, radius: f64) -> f64 {
     (x - centre).norm() - radius
@@ -100,13 +135,26 @@ impl Forcing {
         let chi = STIFFNESS * rho / dt;
         let rigid = |i: usize, at: &Vec3| v[i] + w[i].cross(&(at - x[i]));
         // Solid cells first (marked 1), then their neighbours outside (marked 2). Left
-        // free (marked 3): cells on the domain boundary and solid cells beside a solid
-        // cell of another particle. There the rigid motion is incompatible with
+        // free (marked 3): cells on the domain boundary, solid cells beside a solid cell
+        // of another particle and interface cells near another particle (below). There the rigid motion is incompatible with
         // continuity (a sphere resting on a wall, two in contact: the forced cells would
         // have to move into the wall or into each other), and the pressure that the
         // projection needs to override the stiff forcing made the force on the particles
         // explode (velocities ×10 per step in the resting test).
         let on_boundary = |c: usize| mesh.faces_of(c).iter().any(|&f| f >= mesh.n_internal);
+        // Interface cells within two cells of another particle's surface are left free
+        // too: in a gap of a few cells the interface bands of the two particles would meet
+        // and hold all the fluid between them rigid, and as the particles approach that
+        // fluid must leave through forced cells — the pressure that takes made the pair of
+        // DKT spheres fly apart at 1 m/s when they came within a cell of each other. This
+        // keeps at least one free cell across any gap (geometric, so partition-blind).
+        let near = near_pairs(candidates, mesh, x, radius);
+        let near_other = |i: usize, at: &Vec3, c: usize| {
+            let h = mesh.cell_volume[c].cbrt();
+            near[i]
+                .iter()
+                .any(|&j| signed_gap(at, &x[j], radius[j]) < GAP_CELLS * h)
+        };
         let mut solid = Vec::new();
         let mut free = Vec::new();
         for &c in candidates {
@@ -148,6 +196,11 @@ impl Forcing {
                 {
                     continue;
                 }
+                if near_other(i, &xn, n) {
+                    self.mark[n] = 3;
+                    free.push(n);
+                    continue;
+                }
                 self.mark[n] = 2;
                 let shift = xn - mesh.cell_centre[n];
                 self.interface_cell(b, mesh, n, shift, i, x, radius, chi, &rigid);
@@ -174,6 +227,11 @@ impl Forcing {
                 signed_gap(&ghost_at, &x[i], radius[i]) < 0.0
                     && signed_gap(&mesh.cell_centre[n], &x[i], radius[i]) >= 0.0
             }) {
+                if near_other(i, &mesh.cell_centre[n], n) {
+                    self.mark[n] = 3;
+                    free.push(n);
+                    continue;
+                }
                 self.mark[n] = 2;
                 self.interface_cell(b, mesh, n, Vec3::zeros(), i, x, radius, chi, &rigid);
             }
