@@ -542,7 +542,8 @@ fn run_flow(
     );
     while t < settings.end_time * (1.0 - 1e-12) {
         let until = next_write - t;
-        let (step_dt, why) = crate::step::choose_dt(&flow, &mesh, &settings, dt, until);
+        let step = crate::step::choose_dt(&flow, &mesh, &settings, dt, until);
+        let (step_dt, why) = (step.dt, step.why);
         let result = crate::step::advance(&mut flow, &mesh, step_dt, &mut timers).and_then(|r| {
             if r.continuity > settings.max_continuity_error {
                 let (cell, element_tag, centre) = flow.worst_divergence(&mesh);
@@ -579,8 +580,8 @@ fn run_flow(
         };
         t += step_dt;
         // A step shortened to land on an output time does not shrink the next one.
-        if settings.max_courant.is_some() && why != crate::step::DtReason::Output {
-            dt = step_dt;
+        if settings.max_courant.is_some() {
+            dt = step.target;
         }
         max_co = max_co.max(report.courant);
         max_cont = max_cont.max(report.continuity);
@@ -677,15 +678,19 @@ pub(crate) fn configure_flow_solvers(case: &Case) -> Result<(), SimError> {
         opt("-U_pc_type", "bjacobi"),
         opt("-U_ksp_rtol", "1e-8"),
     ];
-    let mut p_defaults = vec![
-        opt("-p_ksp_norm_type", "unpreconditioned"),
-        opt("-p_ksp_rtol", "1e-12"),
-    ];
     let forced = case
         .file
         .coupling
         .as_ref()
         .is_some_and(|c| c.forcing == crate::case::ForcingKind::Implicit);
+    // With resolved particles the coupling correction (Eq. 42, its own rtol 1e-10)
+    // follows every flow step and makes the flux divergence free whatever the pressure
+    // left: 1e-6 there halved the pressure time of the DKT case (58k cells, 5 steps:
+    // 6.9 s -> 3.8 s, the correction 3.7 s -> 4.4 s; particle velocity changed by 2e-8).
+    let mut p_defaults = vec![
+        opt("-p_ksp_norm_type", "unpreconditioned"),
+        opt("-p_ksp_rtol", if forced { "1e-6" } else { "1e-12" }),
+    ];
     if forced {
         // Nearly rigid forced cells make the pressure matrix nearly singular in blocks;
         // BoomerAMG then returned indefinite preconditioners now and then on graded
@@ -810,6 +815,7 @@ pub(crate) fn summarise(
         timings: timers.seconds(),
         solvers,
         quality: serde_json::to_value(quality).ok(),
+        partition: mesh.partition(),
     }
 }
 

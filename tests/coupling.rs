@@ -3,7 +3,8 @@
 //! the fluid force opposes it), 1 vs 2 ranks, the case checks of `[coupling]`, and the
 //! quick Zick & Homsy verification (also with the sphere cut by the partition), and the
 //! hard density ratios (near neutral, DKT, buoyant) under the added-mass stabilisation.
-//! (The drag, ten Cate and DKT validations are not in the default tests yet: issue 5.)
+//! The quick variants of the ten Cate and DKT validations, and a sphere settling across
+//! the partition on 1 and 2 ranks.
 
 mod common;
 
@@ -290,6 +291,24 @@ fn ten_cate_quick_validation_passes() {
     assert!(d.join("v/ten_cate_gap.png").exists());
 }
 
+/// Goal (issue 5): the quick drafting-kissing-tumbling validation — two 1.67 mm spheres of
+/// 1500 kg/m³ in water, 6 cells per diameter, to 0.1 s — follows the digitised reference
+/// curves of both spheres within 10 % of the trailing sphere's peak speed (RMS), with the
+/// drafting visible (the trailing sphere the faster at the end), and writes its plots.
+#[test]
+fn dkt_quick_validation_passes() {
+    let d = tmpdir("dkt-quick");
+    let rows = quick_validation("dkt", &d);
+    assert_eq!(rows.len(), 4, "{rows:?}");
+    for r in &rows[..2] {
+        assert!(r["error"].as_f64().unwrap() < 0.10, "{r}");
+    }
+    assert!(rows[2]["value"].as_f64().unwrap() > 0.0, "{}", rows[2]);
+    for png in ["dkt_velocity.png", "dkt_position.png", "dkt_path.png"] {
+        assert!(d.join("v").join(png).exists(), "{png}");
+    }
+}
+
 /// Goal (issue 5, hard cases): a sphere resting on the bottom wall with a second one
 /// resting on it (two spheres in contact, ρp/ρf = 1.5, the forced regions touching) stay
 /// put: no NaN; the speeds, which start like a free sphere's while the soft contacts
@@ -375,5 +394,120 @@ fn resting_sphere_and_two_in_contact_stay_at_rest() {
             2.0 * r - gap,
             a[0]
         );
+    }
+}
+
+/// Goal: a sphere settling through the plane between two ranks' parts of the mesh (PT-Scotch
+/// cuts the 10 x 10 x 40 mm box across its length) moves exactly as on one rank: position
+/// and velocity at every written time agree to solver tolerance, before, while and after
+/// it is cut by the partition.
+#[test]
+fn sphere_settling_across_the_partition_one_and_two_ranks() {
+    let d = tmpdir("cross-ranks");
+    let text = format!(
+        r#"
+[mesh]
+file = "{root}/meshes/settling_box.geo"
+parameters = {{ Lx = 0.01, Ly = 0.01, Lz = 0.04, h = 0.001 }}
+[flow]
+density = 1000.0
+viscosity = 0.05
+gravity = [0.0, 0.0, -9.81]
+initial_pressure = "-1000*9.81*z"
+[time]
+end_time = 0.12
+dt = 2e-3
+write_interval = 0.01
+[output]
+fields = false
+[boundary."*"]
+type = "wall"
+[coupling]
+[particles]
+gravity = [0.0, 0.0, -9.81]
+[[particles.material]]
+name = "sphere"
+density = 3000.0
+youngs_modulus = 1e7
+poisson_ratio = 0.3
+[particles.contact]
+restitution = 0.5
+friction = 0.3
+[[particles.insert]]
+kind = "list"
+material = "sphere"
+radius = 0.0015
+positions = [[0.005, 0.005, 0.0235]]
+[particles.output]
+xdmf = false
+"#,
+        root = root().display()
+    );
+    let c = d.join("case.toml");
+    std::fs::write(&c, text).unwrap();
+    run_ok(
+        &meniscus(&["run", s(&c), "--out", s(&d.join("o1"))]),
+        &d.join("o1"),
+    );
+    let s2 = run_ok(
+        &mpirun(2, &["run", s(&c), "--out", s(&d.join("o2"))]),
+        &d.join("o2"),
+    );
+    // Where the two parts meet along z.
+    let parts = s2["partition"]
+        .as_array()
+        .expect("partition in summary.json");
+    assert_eq!(parts.len(), 2);
+    let z = |p: &serde_json::Value, k: &str| p[k][2].as_f64().unwrap();
+    let (lower, upper) = if z(&parts[0], "max") < z(&parts[1], "max") {
+        (&parts[0], &parts[1])
+    } else {
+        (&parts[1], &parts[0])
+    };
+    let cut = 0.5 * (z(lower, "max") + z(upper, "min"));
+    assert!(
+        z(lower, "max") < z(upper, "min") + 1e-12 && (0.015..0.025).contains(&cut),
+        "the parts should meet across z: {parts:?}"
+    );
+    let rows = |dir: &str| -> Vec<Vec<f64>> {
+        std::fs::read_to_string(d.join(dir).join("particles.csv"))
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').take(8).map(|x| x.parse().unwrap()).collect())
+            .collect()
+    };
+    let (r1, r2) = (rows("o1"), rows("o2"));
+    assert_eq!(r1.len(), r2.len());
+    assert!(r1.len() >= 9, "{} rows", r1.len());
+    let (z0, z1) = (r1[0][4], r1.last().unwrap()[4]);
+    let radius = 0.0015;
+    // Wholly above the cut at the start, wholly below it at the end.
+    assert!(
+        z0 - radius > cut && z1 + radius < cut,
+        "z from {z0} to {z1}, cut at {cut}"
+    );
+    let vmax = r1.iter().map(|r| r[7].abs()).fold(0.0, f64::max);
+    for (a, b) in r1.iter().zip(&r2) {
+        for k in 2..5 {
+            assert!(
+                (a[k] - b[k]).abs() < 1e-9,
+                "t = {}: x{} {} vs {}",
+                a[0],
+                k - 2,
+                a[k],
+                b[k]
+            );
+        }
+        for k in 5..8 {
+            assert!(
+                (a[k] - b[k]).abs() < 1e-6 * vmax,
+                "t = {}: v{} {} vs {}",
+                a[0],
+                k - 5,
+                a[k],
+                b[k]
+            );
+        }
     }
 }

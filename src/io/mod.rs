@@ -46,6 +46,20 @@ pub struct Summary {
     pub solvers: BTreeMap<String, String>,
     /// Mesh quality summary.
     pub quality: Option<serde_json::Value>,
+    /// The part of the mesh each rank owns (empty without a mesh).
+    #[serde(default)]
+    pub partition: Vec<RankPart>,
+}
+
+/// The cells one rank owns: how many and the bounding box of their centres [m].
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, Default, PartialEq)]
+pub struct RankPart {
+    /// Owned cells.
+    pub cells: usize,
+    /// Smallest cell-centre coordinates.
+    pub min: [f64; 3],
+    /// Largest cell-centre coordinates.
+    pub max: [f64; 3],
 }
 
 impl Summary {

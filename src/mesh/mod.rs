@@ -333,6 +333,34 @@ impl Mesh {
         out
     }
 
+    /// The owned cells of every rank and the bounding box of their centres (collective).
+    pub fn partition(&self) -> Vec<crate::io::RankPart> {
+        let mut mine = [
+            self.n_owned as f64,
+            f64::MAX,
+            f64::MAX,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN,
+            f64::MIN,
+        ];
+        for c in &self.cell_centre[..self.n_owned] {
+            for a in 0..3 {
+                mine[1 + a] = mine[1 + a].min(c[a]);
+                mine[4 + a] = mine[4 + a].max(c[a]);
+            }
+        }
+        let mut all = vec![0.0f64; 7 * self.size()];
+        self.comm.all_gather_into(&mine[..], &mut all[..]);
+        all.chunks(7)
+            .map(|r| crate::io::RankPart {
+                cells: r[0] as usize,
+                min: [r[1], r[2], r[3]],
+                max: [r[4], r[5], r[6]],
+            })
+            .collect()
+    }
+
     /// Sum of an integer over all ranks.
     pub fn sum_usize(&self, x: usize) -> usize {
         let x = x as u64;

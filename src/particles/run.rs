@@ -296,6 +296,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         timings: timers.seconds(),
         solvers: BTreeMap::new(),
         quality: None,
+        partition: Vec::new(),
     };
     crate::simulation::write_summary(&summary, &out, rank)?;
     Ok(summary)
