@@ -64,7 +64,7 @@ pub enum Command {
     /// error and cost (validation.json and a PNG per check).
     Validate {
         /// restitution, contact-duration, oblique-impact, energy, vdw-pp, vdw-pw,
-        /// packing-sc, packing-hcp, or dem (all of them); zick-homsy, drag, ten-cate.
+        /// packing-sc, packing-hcp, or dem (all of them); zick-homsy, drag, ten-cate, dkt.
         name: String,
         /// Output folder (default: out/validate-<name>).
         #[arg(long)]
@@ -86,7 +86,7 @@ pub enum Command {
 }
 
 /// Validations `meniscus validate` knows (see `meniscus::particles::validation`).
-pub const VALIDATIONS: &str = "restitution, contact-duration, oblique-impact, energy, vdw-pp, vdw-pw, packing-sc, packing-hcp, or dem (all); zick-homsy, drag, ten-cate (resolved coupling)";
+pub const VALIDATIONS: &str = "restitution, contact-duration, oblique-impact, energy, vdw-pp, vdw-pw, packing-sc, packing-hcp, or dem (all); zick-homsy, drag, ten-cate, dkt (resolved coupling)";
 
 impl Command {
     /// The PETSc options given after `--`.

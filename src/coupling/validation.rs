@@ -10,7 +10,8 @@
 //! - `ten-cate`: the four settling experiments of ten Cate et al. (2002)
 //!   (`cases/ten-cate/e1..e4.toml`, paper section 4.1.2), velocity and gap against time
 //!   against the measured curves, peak velocity against their Table 2, and E1 again
-//!   with the lubrication correction.
+//!   with the lubrication correction;
+//! - `dkt`: drafting, kissing and tumbling of two spheres ([`super::dkt`]).
 
 use std::path::Path;
 use std::time::Instant;
@@ -22,7 +23,7 @@ use crate::particles::validation::{finish, plot_xy, Outcome, Row, Series, Valida
 use crate::simulation::RunOptions;
 
 /// Names of the coupling validations.
-pub const NAMES: [&str; 3] = ["zick-homsy", "drag", "ten-cate"];
+pub const NAMES: [&str; 4] = ["zick-homsy", "drag", "ten-cate", "dkt"];
 
 /// Zick & Homsy (1982) Table 2, simple cubic array: K at solid fraction 0.027.
 const ZICK_HOMSY_K: f64 = 2.008;
@@ -47,6 +48,7 @@ pub fn run(
         "zick-homsy" => zick_homsy(out, &cases.join("zick-homsy/case.toml"), quick, comm)?,
         "drag" => drag(out, cases, quick, comm)?,
         "ten-cate" => ten_cate(out, cases, quick, reuse, comm)?,
+        "dkt" => super::dkt::dkt(out, cases, quick, reuse, comm)?,
         other => return Err(format!("unknown coupling validation `{other}`")),
     };
     finish(name, t0, outcome, (rank == 0).then_some(out))
@@ -297,7 +299,7 @@ fn reference_curve(path: &Path) -> Result<Vec<(f64, f64)>, String> {
 }
 
 /// Linear interpolation in a time series (`None` outside it).
-fn interpolate(series: &[(f64, f64)], t: f64) -> Option<f64> {
+pub(crate) fn interpolate(series: &[(f64, f64)], t: f64) -> Option<f64> {
     let k = series.partition_point(|p| p.0 < t);
     if k == 0 {
         return (series.first()?.0 == t).then(|| series[0].1);
@@ -307,7 +309,7 @@ fn interpolate(series: &[(f64, f64)], t: f64) -> Option<f64> {
 }
 
 /// RMS of (computed − reference) at the reference times inside the run, and how many.
-fn rms_deviation(computed: &[(f64, f64)], reference: &[(f64, f64)]) -> (f64, usize) {
+pub(crate) fn rms_deviation(computed: &[(f64, f64)], reference: &[(f64, f64)]) -> (f64, usize) {
     let d: Vec<f64> = reference
         .iter()
         .filter_map(|&(t, r)| interpolate(computed, t).map(|c| c - r))
@@ -327,8 +329,43 @@ const TEN_CATE: [(&str, &str, &str); 4] = [
     ("E4", "e4", "Re32_2"),
 ];
 
-/// One ten Cate run: the track, wall time, cells. With `reuse`, a finished run already in
-/// `dir` (its summary.json newer than the case file) is read instead of run again.
+/// One coupled run into `dir`: its wall time and cells. With `reuse`, a finished run
+/// already in `dir` (its summary.json newer than the case file) is read instead of run
+/// again.
+pub(crate) fn cached_run(
+    case: &Case,
+    dir: &Path,
+    reuse: bool,
+    comm: &SimpleCommunicator,
+) -> Result<(f64, f64), String> {
+    let summary = dir.join("summary.json");
+    let fresh = |p: &Path| -> Option<bool> {
+        let s = std::fs::metadata(p).ok()?.modified().ok()?;
+        let c = std::fs::metadata(&case.path).ok()?.modified().ok()?;
+        Some(s > c)
+    };
+    if reuse && fresh(&summary) == Some(true) {
+        let text =
+            std::fs::read_to_string(&summary).map_err(|e| format!("{}: {e}", summary.display()))?;
+        let v: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", summary.display()))?;
+        return Ok((
+            v["wall_s"].as_f64().unwrap_or(f64::NAN),
+            v["cells"].as_f64().unwrap_or(f64::NAN),
+        ));
+    }
+    let opts = RunOptions {
+        out: Some(dir.to_path_buf()),
+        write_fields: None,
+        variant: None,
+        progress: false,
+    };
+    let s = crate::simulation::run(case, comm, &opts)
+        .map_err(|e| format!("{}: {e}", case.path.display()))?;
+    Ok((s.wall_s, s.cells as f64))
+}
+
+/// One ten Cate run: the track of the sphere, wall time, cells.
 fn ten_cate_run(
     case: &Case,
     dir: &Path,
@@ -336,32 +373,7 @@ fn ten_cate_run(
     comm: &SimpleCommunicator,
 ) -> Result<(Track, f64, f64), String> {
     use mpi::traits::Communicator;
-    let summary = dir.join("summary.json");
-    let fresh = |p: &Path| -> Option<bool> {
-        let s = std::fs::metadata(p).ok()?.modified().ok()?;
-        let c = std::fs::metadata(&case.path).ok()?.modified().ok()?;
-        Some(s > c)
-    };
-    let (wall, cells) = if reuse && fresh(&summary) == Some(true) {
-        let text =
-            std::fs::read_to_string(&summary).map_err(|e| format!("{}: {e}", summary.display()))?;
-        let v: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", summary.display()))?;
-        (
-            v["wall_s"].as_f64().unwrap_or(f64::NAN),
-            v["cells"].as_f64().unwrap_or(f64::NAN),
-        )
-    } else {
-        let opts = RunOptions {
-            out: Some(dir.to_path_buf()),
-            write_fields: None,
-            variant: None,
-            progress: false,
-        };
-        let s = crate::simulation::run(case, comm, &opts)
-            .map_err(|e| format!("{}: {e}", case.path.display()))?;
-        (s.wall_s, s.cells as f64)
-    };
+    let (wall, cells) = cached_run(case, dir, reuse, comm)?;
     let t = if comm.rank() == 0 {
         track(&dir.join("particles.csv"))?
     } else {
