@@ -404,46 +404,28 @@ fn resting_sphere_and_two_in_contact_stay_at_rest() {
 #[test]
 fn sphere_settling_across_the_partition_one_and_two_ranks() {
     let d = tmpdir("cross-ranks");
-    let text = format!(
-        r#"
-[mesh]
-file = "{root}/meshes/settling_box.geo"
-parameters = {{ Lx = 0.01, Ly = 0.01, Lz = 0.04, h = 0.001 }}
-[flow]
-density = 1000.0
-viscosity = 0.05
-gravity = [0.0, 0.0, -9.81]
-initial_pressure = "-1000*9.81*z"
-[time]
-end_time = 0.12
-dt = 2e-3
-write_interval = 0.01
-[output]
-fields = false
-[boundary."*"]
-type = "wall"
-[coupling]
-[particles]
-gravity = [0.0, 0.0, -9.81]
-[[particles.material]]
-name = "sphere"
-density = 3000.0
-youngs_modulus = 1e7
-poisson_ratio = 0.3
-[particles.contact]
-restitution = 0.5
-friction = 0.3
-[[particles.insert]]
-kind = "list"
-material = "sphere"
-radius = 0.0015
-positions = [[0.005, 0.005, 0.0235]]
-[particles.output]
-xdmf = false
-"#,
-        root = root().display()
-    );
-    let c = d.join("case.toml");
+    // The coarse settling case, twice as tall, less viscous, for 60 steps from higher up.
+    let c = std::path::PathBuf::from(case(&d, "", true));
+    let mut text = std::fs::read_to_string(&c).unwrap();
+    for (from, to) in [
+        ("Lz = 0.02,", "Lz = 0.04,"),
+        ("viscosity = 0.5\n", "viscosity = 0.05\n"),
+        (
+            "-9.81]\n[time]",
+            "-9.81]\ninitial_pressure = \"-1000*9.81*z\"\n[time]",
+        ),
+        (
+            "end_time = 0.002\ndt = 2e-4\n",
+            "end_time = 0.12\ndt = 2e-3\nwrite_interval = 0.01\n[output]\nfields = false\n",
+        ),
+        (
+            "[[0.005, 0.005, 0.012]]",
+            "[[0.005, 0.005, 0.0235]]\n[particles.output]\nxdmf = false",
+        ),
+    ] {
+        assert!(text.contains(from), "`{from}` not in the coarse case");
+        text = text.replacen(from, to, 1);
+    }
     std::fs::write(&c, text).unwrap();
     run_ok(
         &meniscus(&["run", s(&c), "--out", s(&d.join("o1"))]),

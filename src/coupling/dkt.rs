@@ -23,9 +23,9 @@ use std::path::Path;
 
 use mpi::topology::SimpleCommunicator;
 
-use super::validation::{cached_run, interpolate, rms_deviation};
+use super::validation::{cached_run, interpolate, rms_deviation, tracks, Sample};
 use crate::case::Case;
-use crate::particles::validation::{plot_xy, Outcome, Row, Series};
+use crate::particles::validation::{plot_lines, Outcome, Row, Series};
 
 /// Sphere diameter [m].
 const D: f64 = 0.00167;
@@ -37,45 +37,6 @@ const TOL: f64 = 0.10;
 /// fall, to this time [s] (the approach and the start of the drafting), and its tolerance.
 const QUICK_END: f64 = 0.1;
 const QUICK_TOL: f64 = 0.10;
-
-/// One sample of a particle: time, position, velocity.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Sample {
-    pub t: f64,
-    pub x: [f64; 3],
-    pub v: [f64; 3],
-}
-
-/// The tracks of all particles in a run's `particles.csv`, indexed by id.
-pub(crate) fn tracks(csv: &Path) -> Result<Vec<Vec<Sample>>, String> {
-    let text = std::fs::read_to_string(csv).map_err(|e| format!("{}: {e}", csv.display()))?;
-    let mut out: Vec<Vec<Sample>> = Vec::new();
-    for (n, line) in text.lines().enumerate().skip(1) {
-        let f: Vec<f64> = line
-            .split(',')
-            .take(8)
-            .map(|x| x.trim().parse::<f64>())
-            .collect::<Result<_, _>>()
-            .map_err(|_| format!("{}: line {}: bad number in `{line}`", csv.display(), n + 1))?;
-        if f.len() < 8 {
-            return Err(format!(
-                "{}: line {}: too few columns",
-                csv.display(),
-                n + 1
-            ));
-        }
-        let id = f[1] as usize;
-        if out.len() <= id {
-            out.resize(id + 1, Vec::new());
-        }
-        out[id].push(Sample {
-            t: f[0],
-            x: [f[2], f[3], f[4]],
-            v: [f[5], f[6], f[7]],
-        });
-    }
-    Ok(out)
-}
 
 /// Named curves: (label, points).
 type Curves = Vec<(String, Vec<(f64, f64)>)>;
@@ -395,37 +356,38 @@ pub(crate) fn dkt(
         ));
         zs.push(("reference leading".into(), ref_z[0].clone(), false));
         zs.push(("reference trailing".into(), ref_z[1].clone(), false));
+        for (file, what, x, y, series) in [
+            (
+                "dkt_velocity.png",
+                "settling speed of the two spheres",
+                "t [s]",
+                "-u_z [m/s]",
+                &vs,
+            ),
+            (
+                "dkt_position.png",
+                "height of the centres (trailing sphere starts at 5 cm)",
+                "t [s]",
+                "z [m]",
+                &zs,
+            ),
+            (
+                "dkt_path.png",
+                "paths of the centres in the x-z plane",
+                "x [m]",
+                "z [m]",
+                &paths,
+            ),
+        ] {
+            plot_lines(
+                &out.join(file),
+                &format!("Drafting, kissing, tumbling: {what}"),
+                x,
+                y,
+                series,
+            )?;
+        }
         let p = out.join("dkt_velocity.png");
-        plot_xy(
-            &p,
-            "Drafting, kissing, tumbling: settling speed of the two spheres",
-            "t [s]",
-            "-u_z [m/s]",
-            &vs,
-            false,
-            false,
-            None,
-        )?;
-        plot_xy(
-            &out.join("dkt_position.png"),
-            "Drafting, kissing, tumbling: height of the centres (trailing sphere starts at 5 cm)",
-            "t [s]",
-            "z [m]",
-            &zs,
-            false,
-            false,
-            None,
-        )?;
-        plot_xy(
-            &out.join("dkt_path.png"),
-            "Drafting, kissing, tumbling: paths of the centres in the x-z plane",
-            "x [m]",
-            "z [m]",
-            &paths,
-            false,
-            false,
-            None,
-        )?;
         Some(p)
     } else {
         None

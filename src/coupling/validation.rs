@@ -19,7 +19,7 @@ use std::time::Instant;
 use mpi::topology::SimpleCommunicator;
 
 use crate::case::{Case, ForcingKind};
-use crate::particles::validation::{finish, plot_xy, Outcome, Row, Series, Validation};
+use crate::particles::validation::{finish, plot_lines, plot_xy, Outcome, Row, Series, Validation};
 use crate::simulation::RunOptions;
 
 /// Names of the coupling validations.
@@ -265,17 +265,48 @@ type Track = Vec<(f64, f64, f64)>;
 
 /// (time, z, v_z) of particle 0 from a run's `particles.csv`.
 fn track(csv: &Path) -> Result<Track, String> {
+    let all = tracks(csv)?;
+    let p0 = all
+        .first()
+        .ok_or_else(|| format!("{}: no particle 0", csv.display()))?;
+    Ok(p0.iter().map(|s| (s.t, s.x[2], s.v[2])).collect())
+}
+
+/// One sample of a particle: time, position, velocity.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Sample {
+    pub t: f64,
+    pub x: [f64; 3],
+    pub v: [f64; 3],
+}
+
+/// The tracks of all particles in a run's `particles.csv`, indexed by id.
+pub(crate) fn tracks(csv: &Path) -> Result<Vec<Vec<Sample>>, String> {
     let text = std::fs::read_to_string(csv).map_err(|e| format!("{}: {e}", csv.display()))?;
-    let mut out = Vec::new();
-    for line in text.lines().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() > 7 && f[1] == "0" {
-            let num = |k: usize, what: &str| {
-                f[k].parse::<f64>()
-                    .map_err(|_| format!("{}: bad {what} `{}`", csv.display(), f[k]))
-            };
-            out.push((num(0, "time")?, num(4, "z")?, num(7, "vz")?));
+    let mut out: Vec<Vec<Sample>> = Vec::new();
+    for (n, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<f64> = line
+            .split(',')
+            .take(8)
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| format!("{}: line {}: bad number in `{line}`", csv.display(), n + 1))?;
+        if f.len() < 8 {
+            return Err(format!(
+                "{}: line {}: too few columns",
+                csv.display(),
+                n + 1
+            ));
         }
+        let id = f[1] as usize;
+        if out.len() <= id {
+            out.resize(id + 1, Vec::new());
+        }
+        out[id].push(Sample {
+            t: f[0],
+            x: [f[2], f[3], f[4]],
+            v: [f[5], f[6], f[7]],
+        });
     }
     Ok(out)
 }
@@ -525,25 +556,19 @@ fn ten_cate(
     }
     let plot = if comm.rank() == 0 {
         let p = out.join("ten_cate_velocity.png");
-        plot_xy(
+        plot_lines(
             &p,
             "ten Cate et al. (2002): settling velocity of a 15 mm sphere",
             "t [s]",
             "-u_z [m/s]",
             &v_series,
-            false,
-            false,
-            None,
         )?;
-        plot_xy(
+        plot_lines(
             &out.join("ten_cate_gap.png"),
             "ten Cate et al. (2002): gap between the sphere and the bottom",
             "t [s]",
             "h / d",
             &g_series,
-            false,
-            false,
-            None,
         )?;
         Some(p)
     } else {
@@ -700,15 +725,12 @@ fn drag(
             .into_iter()
             .map(|(n, c)| (n, c.into_iter().map(|(t, v)| (t, -v)).collect(), true))
             .collect();
-        plot_xy(
+        plot_lines(
             &pv,
             "Settling velocity against time",
             "t [s]",
             "-v_z [m/s]",
             &series,
-            false,
-            false,
-            None,
         )?;
         Some(p)
     } else {

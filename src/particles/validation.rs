@@ -860,6 +860,17 @@ fn thin(pts: &[(f64, f64)], n: usize) -> Vec<(f64, f64)> {
 /// A named series: points, and whether to draw it as markers only (measurements).
 pub(crate) type Series = (String, Vec<(f64, f64)>, bool);
 
+/// [`plot_xy`] on linear axes without a reference line.
+pub(crate) fn plot_lines(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    series: &[Series],
+) -> Result<(), String> {
+    plot_xy(path, title, xlabel, ylabel, series, false, false, None)
+}
+
 /// Line/marker plot of named series.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn plot_xy(
