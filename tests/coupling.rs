@@ -576,6 +576,62 @@ fn peak_settling_velocity_leaves_out_the_unresolved_gap() {
     );
 }
 
+/// Goal (issue 5, hard cases: a sphere resting on the bottom wall): a 2 mm sphere of
+/// 1500 kg/m³ landing on the wall in water (6 cells per diameter, no lubrication, DEM
+/// restitution 0.5) bounces a few times, each lower, and comes to rest: no NaN, wall
+/// penetration below 1 % of the radius, speeds below the 0.06 m/s it lands with, and at
+/// rest (below 1e-5 m/s) from 0.22 s. Measured: lands at 0.05 s, at rest (1e-9 m/s) from
+/// 0.21 s. When the virtual-mass term took only the non-contact acceleration, the fluid's
+/// late answer to each rebound threw it back at the wall every step: ±4 mm/s for good.
+#[test]
+fn a_sphere_landing_in_water_comes_to_rest() {
+    let d = tmpdir("landing");
+    let r = 0.001;
+    let c = two_spheres(
+        &d,
+        0.0,
+        &[
+            ("h = 0.00025", "h = 0.000333"),
+            ("viscosity = 0.5", "viscosity = 0.001"),
+            (
+                "end_time = 0.01\ndt = 2e-4",
+                "end_time = 0.24\ndt = 5e-4\nmax_courant = 0.5\nwrite_interval = 0.002",
+            ),
+            (
+                "[[0.004, 0.004, 0.001], [0.004, 0.004, 0]]",
+                "[[0.004, 0.004, 0.003]]",
+            ),
+        ],
+    );
+    let out = meniscus(&["run", &c, "--out", s(&d.join("o"))]);
+    run_ok(&out, &d.join("o"));
+    let rows = particle_rows(&d.join("o/particles.csv"));
+    assert!(rows.len() >= 100, "{} rows", rows.len());
+    let mut landed = None;
+    for p in &rows {
+        assert!(p.iter().all(|x| x.is_finite()), "{p:?}");
+        let speed = (p[5] * p[5] + p[6] * p[6] + p[7] * p[7]).sqrt();
+        assert!(speed < 0.07, "t = {}: {speed} m/s", p[0]);
+        assert!(
+            r - p[4] < 0.01 * r,
+            "t = {}: penetration {}",
+            p[0],
+            r - p[4]
+        );
+        // The first rebound: only the wall turns it.
+        if p[7] > 0.0 && landed.is_none() {
+            landed = Some(p[0]);
+        }
+        if p[0] >= 0.22 {
+            assert!(speed < 1e-5, "t = {}: still moving at {speed} m/s", p[0]);
+        }
+    }
+    assert!(
+        landed.is_some_and(|t| (0.04..0.07).contains(&t)),
+        "landed at {landed:?}"
+    );
+}
+
 /// Goal: a sphere settling through the plane between two ranks' parts of the mesh (PT-Scotch
 /// cuts the 10 x 10 x 40 mm box across its length) moves exactly as on one rank: position
 /// and velocity at every written time agree to solver tolerance, before, while and after

@@ -135,10 +135,10 @@ pub struct ParticleSet {
     pub virtual_mass: Vec<f64>,
     /// Virtual moment of inertia $I_v$ [kg m²]; zero otherwise.
     pub virtual_inertia: Vec<f64>,
-    /// Acceleration of the last coupling step by the non-contact forces [m/s²] (the
+    /// Mean acceleration over the last coupling step, contacts included [m/s²] (the
     /// explicit side of the virtual-mass term).
     pub accel: Vec<Vec3>,
-    /// Angular acceleration of the last coupling step by the external torque [1/s²].
+    /// Mean angular acceleration over the last coupling step [1/s²].
     pub alpha: Vec<Vec3>,
 }
 
@@ -1003,28 +1003,37 @@ impl Dem {
     }
 
     /// Advances one CFD step of length `dt_cfd` in exactly `ic` DEM sub-steps (a case's
-    /// `[coupling] interval`), then records each particle's acceleration by the
-    /// non-contact forces over the step for the virtual-mass term
+    /// `[coupling] interval`), then records each particle's mean acceleration over the
+    /// step for the virtual-mass term
     /// ([`Dem::set_virtual_mass`]).
     pub fn advance_sub_steps(&mut self, dt_cfd: f64, ic: u64) -> Result<(), DemError> {
         self.dt = dt_cfd / ic.max(1) as f64;
+        // a* is the particle's actual mean acceleration over the step, contacts included:
+        // the explicit fluid force answers every velocity change one step late, the one a
+        // contact made as well (-M dv / dt), and only m_v a* with the same dv cancels it.
+        // With contacts left out (the estimate (F_ext + W + m_v a*_old) / (m + m_v)), a
+        // 2 mm sphere of 1500 kg/m3 landing on the wall in water at 6 cells per diameter
+        // bounced on it for good, +-4 mm/s every step, the delayed reaction to each rebound
+        // throwing it back at the wall.
+        let p = &self.particles;
+        let (ids, v0, w0) = (p.id.clone(), p.v.clone(), p.w.clone());
         for _ in 0..ic.max(1) {
             self.advance()?;
         }
-        // a* = (F_ext + W + m_v a*_old) / (m + m_v): for a free particle exactly its mean
-        // acceleration over the step; contacts are left out, so that a particle held by a
-        // wall or a neighbour does not feed its contact impulses back through m_v a*.
-        let g = self.gravity;
+        // A neighbour-list rebuild may have reordered the storage.
+        let at: Vec<usize> = if self.particles.id == ids {
+            (0..ids.len()).collect()
+        } else {
+            let slot: std::collections::HashMap<u64, usize> =
+                ids.iter().enumerate().map(|(k, &i)| (i, k)).collect();
+            self.particles.id.iter().map(|i| slot[i]).collect()
+        };
         let p = &mut self.particles;
-        for k in 0..p.len() {
-            if p.virtual_mass[k] == 0.0 {
-                continue;
+        for (k, &j) in at.iter().enumerate() {
+            if p.virtual_mass[k] != 0.0 {
+                p.accel[k] = (p.v[k] - v0[j]) / dt_cfd;
+                p.alpha[k] = (p.w[k] - w0[j]) / dt_cfd;
             }
-            let buoy = self.fluid_density * 4.0 / 3.0 * std::f64::consts::PI * p.radius[k].powi(3);
-            let f = p.f_ext[k] + (p.mass[k] - buoy) * g + p.virtual_mass[k] * p.accel[k];
-            p.accel[k] = f / (p.mass[k] + p.virtual_mass[k]);
-            let t = p.t_ext[k] + p.virtual_inertia[k] * p.alpha[k];
-            p.alpha[k] = t / (p.inertia[k] + p.virtual_inertia[k]);
         }
         // The virtual-mass term uses the new accelerations.
         self.forces_valid = false;
@@ -1038,9 +1047,9 @@ impl Dem {
     ///
     /// $$(m_p + m_v)\,\frac{dU}{dt} = F_{fluid} + F_{contact} + W + m_v\,a^{*},$$
     ///
-    /// the right-hand side with $a^*$, the acceleration the non-contact forces gave the
-    /// particle over the previous coupling step (for a free particle its mean
-    /// acceleration). The two sides cancel as the acceleration settles, so steady motion is
+    /// the right-hand side with $a^*$, the particle's mean acceleration over the previous
+    /// coupling step (contacts included: the fluid answers their velocity changes one
+    /// step late as well). The two sides cancel as the acceleration settles, so steady motion is
     /// unchanged, while the fluid's reaction to a velocity change, which the explicit force
     /// hands over one CFD step late, is damped: for a delayed reaction $-M\,\Delta U/\Delta t$
     /// the step's amplification is $(m_v - M)/(m_p + m_v)$, stable once
@@ -1314,6 +1323,55 @@ mod tests {
             "{a} vs {}",
             1e-5 / m
         );
+    }
+
+    /// The delayed-reaction model of the explicit coupling (see [`delayed_reaction`]) with
+    /// a ball landing on a wall: weight, a weak linear drag and the fluid's answer
+    /// $-M\,\Delta U/\Delta t$ to the last step's velocity change, contact rebounds
+    /// included. Returns the speed after every step.
+    fn landing(virtual_ratio: f64, steps: usize) -> Vec<f64> {
+        let floor = Wall {
+            name: "floor".into(),
+            material: 0,
+            shape: WallShape::Plane {
+                point: Vec3::zeros(),
+                normal: Vec3::z(),
+            },
+        };
+        let mut dem = Dem::new(setup(0.5, 0.0, vec![floor], [false; 3]));
+        dem.add(&[ball(
+            Vec3::new(0.01, 0.01, 1.05e-3),
+            Vec3::new(0.0, 0.0, -0.06),
+        )]);
+        let m = dem.particles.mass[0];
+        let big_m = 1.5 * m;
+        dem.set_virtual_mass(&[virtual_ratio * big_m]);
+        let (dt, drag, weight) = (1e-3, m / 0.05, 0.6 * m * 9.81);
+        let (mut v_old, mut v) = (-0.06, -0.06);
+        let mut out = Vec::new();
+        for _ in 0..steps {
+            let f = -weight - drag * v - big_m * (v - v_old) / dt;
+            dem.particles.f_ext[0] = Vec3::new(0.0, 0.0, f);
+            dem.invalidate();
+            dem.advance_coupled(dt, 2e-6).unwrap();
+            v_old = v;
+            v = dem.particles.v[0].z;
+            out.push(dem.particles.v[0].norm());
+        }
+        out
+    }
+
+    /// Goal (issue 5, a sphere resting on the bottom wall): with $m_v = M$ a ball landing
+    /// on a wall in the model of the explicit coupling comes to rest — the virtual-mass
+    /// term takes the particle's whole acceleration, contacts included, so the fluid's
+    /// late answer to a rebound is cancelled like any other. With the acceleration of
+    /// the non-contact forces only, that answer threw the ball back at the wall every
+    /// step: a lasting two-step bounce (a 2 mm sphere in water: +-4 mm/s).
+    #[test]
+    fn a_landing_ball_comes_to_rest_under_the_delayed_reaction() {
+        let v = landing(1.0, 400);
+        let tail = v[300..].iter().cloned().fold(0.0, f64::max);
+        assert!(tail < 1e-3 * 0.06, "speed {tail} m/s in the last 100 steps");
     }
 
     #[test]
