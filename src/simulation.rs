@@ -171,6 +171,19 @@ fn geo_cache_path(geo: &Path, text: &str, params: &BTreeMap<String, f64>) -> Pat
     base.join(format!("{stem}{tag}_{:016x}.msh", h.finish()))
 }
 
+/// The file name of the mesh a case reads — the `.msh` itself, or the cached file its
+/// `.geo` and parameters give — without meshing; `None` if the `.geo` cannot be read.
+pub fn mesh_file_name(case: &Case) -> Option<std::ffi::OsString> {
+    let file = &case.mesh_file;
+    let path = if file.extension().and_then(|e| e.to_str()) == Some("geo") {
+        let text = std::fs::read_to_string(file).ok()?;
+        geo_cache_path(file, &text, &case.mesh_parameters)
+    } else {
+        file.clone()
+    };
+    path.file_name().map(|n| n.to_os_string())
+}
+
 /// The `.msh` file of a case: the file itself, or its `.geo` meshed by gmsh (rank 0,
 /// cached by content and parameters). Collective.
 pub fn mesh_file(case: &Case, comm: &SimpleCommunicator) -> Result<PathBuf, SimError> {

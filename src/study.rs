@@ -147,11 +147,10 @@ pub fn run(
     let run_or_reuse = |c: &Case, opts: &RunOptions| -> Result<crate::io::Summary, SimError> {
         let dir = opts.out.as_deref().unwrap_or(Path::new("."));
         if reuse {
-            let done =
-                crate::io::Summary::finished(dir, &c.path).map_err(|source| SimError::Io {
-                    path: dir.display().to_string(),
-                    source,
-                })?;
+            let done = crate::io::Summary::finished(dir, c).map_err(|source| SimError::Io {
+                path: dir.display().to_string(),
+                source,
+            })?;
             if let Some(s) = done {
                 crate::log0!(rank, "study: reusing the finished run in {}", dir.display());
                 return Ok(s);

@@ -397,7 +397,7 @@ pub(crate) fn cached_run(
 ) -> Result<(f64, f64), String> {
     let case = &opts.mesh(case);
     if opts.reuse {
-        let done = crate::io::Summary::finished(dir, &case.path)
+        let done = crate::io::Summary::finished(dir, case)
             .map_err(|e| format!("{}: {e}", case.path.display()))?;
         if let Some(s) = done {
             return Ok((s.wall_s, s.cells as f64));
@@ -641,6 +641,7 @@ fn drag(
     let mut rows = Vec::new();
     let mut cd_num = Vec::new();
     let mut curves = Vec::new();
+    let mut terminal = Vec::new();
     for k in which {
         let (mu, u_paper) = DRAG_CASES[k];
         let path = cases.join(format!("drag/case{}.toml", k + 1));
@@ -715,6 +716,49 @@ fn drag(
         });
         cd_num.push((re, cd));
         curves.push((format!("mu = {mu} Pa s"), curve));
+        terminal.push(u);
+    }
+    if !quick {
+        // The wall-effect check: case 4 (Re ~ 3) in a box three times as wide, the same
+        // cells around the sphere. Its ratio to the 20 mm box is the box's wall factor as
+        // the solver sees it, set against the correlation the rows above correct with.
+        let k = 3;
+        let (mu, _) = DRAG_CASES[k];
+        let wide_width = 0.06;
+        let path = cases.join(format!("drag/case{}_wide.toml", k + 1));
+        let case = Case::load(&path).map_err(|e| e.to_string())?;
+        let dir = out.join(format!("case{}-wide", k + 1));
+        let (wall, cells) = cached_run(&case, &dir, opts, comm)?;
+        let u_wide = if comm.rank() == 0 {
+            -settling_curve(&dir.join("particles.csv"))?
+                .last()
+                .map_or(f64::NAN, |c| c.1)
+        } else {
+            f64::NAN
+        };
+        let re = rho_f * u_wide * d / mu;
+        let f_ratio =
+            wall_factor_square_duct(d, width, re) / wall_factor_square_duct(d, wide_width, re);
+        rows.push(Row::relative(
+            format!(
+                "case {} in a 60 mm box: u_t vs Brown & Lawler unbounded, Re {re:.3}, {cells:.0} cells (wall-effect check)",
+                k + 1
+            ),
+            u_wide,
+            terminal_velocity_unbounded(d, rho_p, rho_f, mu, g),
+            f64::INFINITY,
+            wall,
+        ));
+        rows.push(Row::relative(
+            format!(
+                "case {}: the 20 mm box's wall factor u_t(20 mm) / u_t(60 mm) vs Di Felice's f(20 mm) / f(60 mm)",
+                k + 1
+            ),
+            terminal[k] / u_wide,
+            f_ratio,
+            f64::INFINITY,
+            0.0,
+        ));
     }
     let plot = if comm.rank() == 0 {
         let p = out.join("drag.png");
@@ -759,7 +803,7 @@ fn drag(
         format!(
             "Settling sphere d = 2 mm, 3000 in 1000 kg/m3, box 20 x 20 x 60 mm (paper Tables 2-4): terminal velocity against \
              Brown & Lawler (Eq. 56) with the square-duct wall factor (Di Felice 1996, equivalent blockage 0.904 d/W), \
-             C_d raw as in the paper's Table 4{}",
+             C_d raw as in the paper's Table 4; the box's own wall factor from case 4 in a 60 mm box{}",
             if quick {
                 format!("; quick: case 1 at 5 cells per diameter to t = {QUICK_DRAG_END} s")
             } else {

@@ -79,19 +79,59 @@ impl Summary {
     }
 
     /// The run already finished in `dir` for `case`: its `summary.json` when that is newer
-    /// than the case file (a run is only written complete, so a summary means a finished
-    /// run; an edited case makes it stale). `None` when there is none or it is stale.
-    pub fn finished(dir: &Path, case: &Path) -> std::io::Result<Option<Summary>> {
+    /// than the case file and read the mesh the case reads now (for a `.geo`, the one its
+    /// parameters give: a `--param` override or a study level is another mesh). A run is
+    /// only written complete, so a summary means a finished run; an edited case or other
+    /// mesh parameters make it stale. `None` when there is none or it is stale.
+    pub fn finished(dir: &Path, case: &crate::case::Case) -> std::io::Result<Option<Summary>> {
         let path = dir.join("summary.json");
         let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified());
         let Ok(written) = modified(&path) else {
             return Ok(None);
         };
-        if written <= modified(case)? {
+        if written <= modified(&case.path)? {
             return Ok(None);
         }
-        Summary::read(&path)
-            .map(Some)
-            .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))
+        let summary = Summary::read(&path)
+            .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
+        let name = |p: &Path| p.file_name().map(|n| n.to_os_string());
+        let expected = crate::simulation::mesh_file_name(case);
+        if expected.is_none() || name(Path::new(&summary.mesh)) != expected {
+            return Ok(None);
+        }
+        Ok(Some(summary))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Goal: a finished run is read back only for the mesh it ran on: the same case with
+    /// other gmsh parameters (`validate --param h=...`, another study level) is stale.
+    #[test]
+    fn a_finished_run_is_reused_only_for_its_own_mesh() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let case = crate::case::Case::load(&root.join("cases/drag/case4.toml")).unwrap();
+        let dir = std::env::temp_dir().join(format!("meniscus-finished-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        assert!(Summary::finished(&dir, &case).unwrap().is_none());
+        let name = crate::simulation::mesh_file_name(&case).unwrap();
+        let summary = Summary {
+            mesh: Path::new("/somewhere/else")
+                .join(&name)
+                .display()
+                .to_string(),
+            cells: 7,
+            ..Summary::default()
+        };
+        summary.write(&dir).unwrap();
+        assert_eq!(Summary::finished(&dir, &case).unwrap().unwrap().cells, 7);
+        let mut p = case.mesh_parameters.clone();
+        p.insert("h".into(), 0.0004);
+        let coarse = case.with_mesh(None, p);
+        assert!(Summary::finished(&dir, &coarse).unwrap().is_none());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
