@@ -281,6 +281,24 @@ pub fn terminal_velocity_in_duct(
     u
 }
 
+/// The mean settling speed $-v_z$ of a (time, vz) curve over samples with $t_0 < t \le t_1$
+/// (NaN if none).
+fn window_mean(curve: &[(f64, f64)], t0: f64, t1: f64) -> f64 {
+    let w: Vec<f64> = curve
+        .iter()
+        .filter(|c| c.0 > t0 && c.0 <= t1)
+        .map(|c| -c.1)
+        .collect();
+    w.iter().sum::<f64>() / w.len() as f64
+}
+
+/// The terminal settling speed of a (time, vz) curve: its mean over the last tenth of
+/// the run.
+fn terminal_speed(curve: &[(f64, f64)]) -> f64 {
+    let t_end = curve.last().map_or(0.0, |c| c.0);
+    window_mean(curve, 0.9 * t_end, t_end)
+}
+
 /// The settling velocity of particle 0 from a run's `particles.csv`: (times, vz).
 fn settling_curve(csv: &Path) -> Result<Vec<(f64, f64)>, String> {
     Ok(track(csv)?.into_iter().map(|(t, _, vz)| (t, vz)).collect())
@@ -662,14 +680,12 @@ fn drag(
         } else {
             vec![(0.0, 0.0)]
         };
-        let u = -curve.last().map_or(f64::NAN, |c| c.1);
-        // Still accelerating? Change over the last fifth of the run.
+        // The terminal velocity: the mean over the last tenth of the run (the speed
+        // wavers by a few 0.1 % as the sphere crosses the cells). Still accelerating?
+        // Its change from the mean over 0.7-0.8 of the run.
+        let u = terminal_speed(&curve);
         let t_end = curve.last().map_or(0.0, |c| c.0);
-        let earlier = curve
-            .iter()
-            .rev()
-            .find(|c| c.0 <= 0.8 * t_end)
-            .map_or(f64::NAN, |c| -c.1);
+        let earlier = window_mean(&curve, 0.7 * t_end, 0.8 * t_end);
         let re = rho_f * u * d / mu;
         let cd = 4.0 / 3.0 * (rho_p - rho_f) / rho_f * g * d / (u * u);
         let cd_bl = brown_lawler_cd(re);
@@ -730,9 +746,7 @@ fn drag(
         let dir = out.join(format!("case{}-wide", k + 1));
         let (wall, cells) = cached_run(&case, &dir, opts, comm)?;
         let u_wide = if comm.rank() == 0 {
-            -settling_curve(&dir.join("particles.csv"))?
-                .last()
-                .map_or(f64::NAN, |c| c.1)
+            terminal_speed(&settling_curve(&dir.join("particles.csv"))?)
         } else {
             f64::NAN
         };
@@ -841,6 +855,29 @@ mod tests {
             n += 1;
         }
         assert_eq!(n, 7);
+    }
+
+    /// The terminal speed is the mean over the last tenth of the run: a speed wavering
+    /// by ±0.4 % about 1.36e-3 m/s (drag case 1 at 8 cells per diameter) gives the mean,
+    /// not the last sample; the steadiness window 0.7-0.8 of the run likewise.
+    #[test]
+    fn terminal_speed_is_the_mean_of_the_last_tenth() {
+        let curve: Vec<(f64, f64)> = (0..=100)
+            .map(|i| {
+                let t = 1e-3 * i as f64;
+                let wobble = if i % 2 == 0 { 1.004 } else { 0.996 };
+                (
+                    t,
+                    -1.36e-3 * wobble * if i < 20 { i as f64 / 20.0 } else { 1.0 },
+                )
+            })
+            .collect();
+        let u = terminal_speed(&curve);
+        assert!((u - 1.36e-3).abs() < 1e-3 * 1.36e-3, "{u}");
+        assert!((curve.last().unwrap().1 + u).abs() > 3e-3 * u);
+        let earlier = window_mean(&curve, 0.07, 0.08);
+        assert!((earlier - 1.36e-3).abs() < 1e-3 * 1.36e-3, "{earlier}");
+        assert!(window_mean(&curve, 0.2, 0.2).is_nan());
     }
 
     /// The terminal velocity solves Eq. 54 with Eq. 56; the Stokes limit is
