@@ -734,11 +734,12 @@ fn drag(
         curves.push((format!("mu = {mu} Pa s"), curve));
         terminal.push(u);
     }
-    if !quick {
-        // The wall-effect check: case 4 (Re ~ 3) in a box three times as wide, the same
-        // cells around the sphere. Its ratio to the 20 mm box is the box's wall factor as
-        // the solver sees it, set against the correlation the rows above correct with.
-        let k = 3;
+    // The wall-effect check: cases 4 and 5 (Re ~ 3 and ~ 30) in a box three times as
+    // wide, the same cells around the sphere. The ratio to the 20 mm box is the box's
+    // wall factor as the solver sees it, set against the correlation the rows above
+    // correct with.
+    let wide: &[usize] = if quick { &[] } else { &[3, 4] };
+    for &k in wide {
         let (mu, _) = DRAG_CASES[k];
         let wide_width = 0.06;
         let path = cases.join(format!("drag/case{}_wide.toml", k + 1));
@@ -817,7 +818,7 @@ fn drag(
         format!(
             "Settling sphere d = 2 mm, 3000 in 1000 kg/m3, box 20 x 20 x 60 mm (paper Tables 2-4): terminal velocity against \
              Brown & Lawler (Eq. 56) with the square-duct wall factor (Di Felice 1996, equivalent blockage 0.904 d/W), \
-             C_d raw as in the paper's Table 4; the box's own wall factor from case 4 in a 60 mm box{}",
+             C_d raw as in the paper's Table 4; the box's own wall factor from cases 4 and 5 in a 60 mm box{}",
             if quick {
                 format!("; quick: case 1 at 5 cells per diameter to t = {QUICK_DRAG_END} s")
             } else {
