@@ -77,6 +77,15 @@ pub fn run(
         "dkt" => super::dkt::dkt(out, cases, opts, comm)?,
         other => return Err(format!("unknown coupling validation `{other}`")),
     };
+    let mut outcome = outcome;
+    if !opts.params.is_empty() {
+        let p: Vec<String> = opts
+            .params
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect();
+        outcome.0 += &format!("; every run's mesh with --param {}", p.join(" "));
+    }
     finish(name, t0, outcome, (rank == 0).then_some(out))
 }
 
