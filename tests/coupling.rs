@@ -389,6 +389,28 @@ fn two_spheres(d: &std::path::Path, upper: f64, edits: &[(&str, &str)]) -> Strin
     s(&c).to_string()
 }
 
+/// [`two_spheres`] in water (μ = 0.001 Pa s) at 6 cells per diameter, the step adaptive
+/// (Courant 0.5) from 5e-4 s, to `end_time`, written every `write_interval`: the upper
+/// sphere's centre at `upper` above the resting one, or with `None` a single sphere
+/// released with its centre 3 mm above the bottom.
+fn in_water(d: &std::path::Path, upper: Option<f64>, end_time: f64, write_interval: f64) -> String {
+    let time = format!(
+        "end_time = {end_time}\ndt = 5e-4\nmax_courant = 0.5\nwrite_interval = {write_interval}"
+    );
+    let mut edits = vec![
+        ("h = 0.00025", "h = 0.000333"),
+        ("viscosity = 0.5", "viscosity = 0.001"),
+        ("end_time = 0.01\ndt = 2e-4", time.as_str()),
+    ];
+    if upper.is_none() {
+        edits.push((
+            "[[0.004, 0.004, 0.001], [0.004, 0.004, 0]]",
+            "[[0.004, 0.004, 0.003]]",
+        ));
+    }
+    two_spheres(d, upper.unwrap_or(0.0), &edits)
+}
+
 /// Goal (issue 5, hard cases): a sphere resting on the bottom wall with a second one
 /// resting on it (two spheres in contact, ρp/ρf = 1.5, the forced regions touching) stay
 /// put: no NaN; the speeds, which start like a free sphere's while the soft contacts
@@ -503,18 +525,7 @@ fn particle_rows(csv: &std::path::Path) -> Vec<Vec<f64>> {
 fn a_sphere_settles_onto_a_resting_one_through_the_gap() {
     let d = tmpdir("gap-approach");
     let r = 0.001;
-    let c = two_spheres(
-        &d,
-        4.0 * r,
-        &[
-            ("h = 0.00025", "h = 0.000333"),
-            ("viscosity = 0.5", "viscosity = 0.001"),
-            (
-                "end_time = 0.01\ndt = 2e-4",
-                "end_time = 0.04\ndt = 5e-4\nmax_courant = 0.5\nwrite_interval = 0.001",
-            ),
-        ],
-    );
+    let c = in_water(&d, Some(4.0 * r), 0.04, 0.001);
     let out = meniscus(&["run", &c, "--out", s(&d.join("o"))]);
     run_ok(&out, &d.join("o"));
     let rows = particle_rows(&d.join("o/particles.csv"));
@@ -542,22 +553,7 @@ fn a_sphere_settles_onto_a_resting_one_through_the_gap() {
 fn peak_settling_velocity_leaves_out_the_unresolved_gap() {
     let d = tmpdir("peak-wall");
     let (r, h) = (0.001, 0.000333);
-    let c = two_spheres(
-        &d,
-        0.0,
-        &[
-            ("h = 0.00025", "h = 0.000333"),
-            ("viscosity = 0.5", "viscosity = 0.001"),
-            (
-                "end_time = 0.01\ndt = 2e-4",
-                "end_time = 0.055\ndt = 5e-4\nmax_courant = 0.5\nwrite_interval = 0.001",
-            ),
-            (
-                "[[0.004, 0.004, 0.001], [0.004, 0.004, 0]]",
-                "[[0.004, 0.004, 0.003]]",
-            ),
-        ],
-    );
+    let c = in_water(&d, None, 0.055, 0.001);
     let out = meniscus(&["run", &c, "--out", s(&d.join("o"))]);
     let summary = run_ok(&out, &d.join("o"));
     let peak = metric(&summary, "particle0_peak_settling_velocity");
@@ -587,22 +583,7 @@ fn peak_settling_velocity_leaves_out_the_unresolved_gap() {
 fn a_sphere_landing_in_water_comes_to_rest() {
     let d = tmpdir("landing");
     let r = 0.001;
-    let c = two_spheres(
-        &d,
-        0.0,
-        &[
-            ("h = 0.00025", "h = 0.000333"),
-            ("viscosity = 0.5", "viscosity = 0.001"),
-            (
-                "end_time = 0.01\ndt = 2e-4",
-                "end_time = 0.24\ndt = 5e-4\nmax_courant = 0.5\nwrite_interval = 0.002",
-            ),
-            (
-                "[[0.004, 0.004, 0.001], [0.004, 0.004, 0]]",
-                "[[0.004, 0.004, 0.003]]",
-            ),
-        ],
-    );
+    let c = in_water(&d, None, 0.24, 0.002);
     let out = meniscus(&["run", &c, "--out", s(&d.join("o"))]);
     run_ok(&out, &d.join("o"));
     let rows = particle_rows(&d.join("o/particles.csv"));
