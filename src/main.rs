@@ -167,6 +167,7 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
             quick,
             reuse,
             params,
+            only,
             cases,
             ..
         } => {
@@ -188,6 +189,7 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
                     quick: *quick,
                     reuse: *reuse,
                     params: params.clone(),
+                    only: only.clone(),
                 };
                 let v = meniscus::coupling::validation::run(name, &dir, &cases, &opts, world)
                     .map_err(SimError::Input)?;
@@ -198,6 +200,11 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
                     return Err(SimError::Validation(format!("outside tolerance: {name}")));
                 }
                 return Ok(());
+            }
+            if !only.is_empty() {
+                return Err(SimError::Input(format!(
+                    "validate {name}: --only applies to drag"
+                )));
             }
             if !params.is_empty() {
                 return Err(SimError::Input(format!(

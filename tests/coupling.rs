@@ -119,6 +119,13 @@ fn coupling_case_checks() {
         "[coupling]\n[coupling.reference]\nterminal_settling_velocity = -0.1",
         "coupling.reference.terminal_settling_velocity",
     );
+    // The retraction is a fraction of a cell.
+    rejected(
+        "",
+        true,
+        "[coupling]\nretraction = 0.7",
+        "coupling.retraction",
+    );
 }
 
 /// Goal: the lubrication cut-off defaults to two cells of the resolution around the
@@ -178,7 +185,7 @@ fn quick_validation(name: &str, dir: &std::path::Path) -> Vec<serde_json::Value>
 }
 
 /// Goal: the resolved coupling reproduces Stokes flow through a cubic array of spheres
-/// (Zick & Homsy 1982) at 6 cells per diameter within the validation's tolerance (15 %
+/// (Zick & Homsy 1982) at 6 cells per diameter within the validation's tolerance (3 %
 /// on the superficial velocity, 2 % on the force against the momentum balance), and the
 /// paper's un-forced coupling is reported beside it.
 #[test]
@@ -191,7 +198,7 @@ fn zick_homsy_quick_validation_passes() {
             .map(|r| r["error"].as_f64().unwrap())
             .unwrap_or_else(|| panic!("no row {label}"))
     };
-    assert!(err("U_s, 6.0") < 0.15);
+    assert!(err("U_s, 6.0") < 0.03);
     assert!(err("fluid force, 6.0") < 0.02);
     // The coupling as printed in the paper leaks through the sphere at this step.
     assert!(err("U_s, paper") > 3.0 * err("U_s, 6.0"));

@@ -403,6 +403,12 @@ pub struct CouplingSection {
     /// it off.
     #[serde(default = "default_virtual_mass")]
     pub virtual_mass: f64,
+    /// Retraction $r_d$ of the forced no-slip surface into the particle, in local cell
+    /// sizes ($R_i - r_d V_c^{1/3}$ classifies and reconstructs the forced cells; the
+    /// particle's volume, void fraction and DEM radius stay $R_i$); see
+    /// [`crate::coupling::forcing`]. 0 forces the nominal surface.
+    #[serde(default = "default_retraction")]
+    pub retraction: f64,
     /// `[coupling.lubrication]`: the lubrication correction below the resolved gap
     /// ([`crate::particles::contact::lubrication`]); absent: off.
     pub lubrication: Option<LubricationSection>,
@@ -440,6 +446,10 @@ fn default_virtual_mass() -> f64 {
 
 /// Default `[coupling] virtual_mass`.
 pub const DEFAULT_VIRTUAL_MASS: f64 = 1.0;
+
+fn default_retraction() -> f64 {
+    crate::coupling::forcing::DEFAULT_RETRACTION
+}
 
 /// `[coupling] forcing`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
@@ -856,6 +866,13 @@ impl Case {
                     0..0,
                     "coupling.virtual_mass",
                     format!("must be a finite number >= 0 (got {})", c.virtual_mass),
+                ));
+            }
+            if !(0.0..0.5).contains(&c.retraction) {
+                return Err(invalid(
+                    0..0,
+                    "coupling.retraction",
+                    format!("must be >= 0 and < 0.5 cell sizes (got {})", c.retraction),
                 ));
             }
         }

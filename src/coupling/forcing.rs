@@ -26,9 +26,23 @@
 //!   convergence of the momentum solve, not one iteration behind.
 //!
 //! With $\chi = 10^3\rho/\Delta t$ the pressure equation (through $1/A$) sees the forced
-//! cells as nearly rigid and the no-slip surface sits at the sphere's radius to second
-//! order. The paper's correction (Eqs. 42–45) then runs on the same targets and only
-//! removes the small remainder.
+//! cells as nearly rigid. The paper's correction (Eqs. 42–45) then runs on the same
+//! targets and only removes the small remainder.
+//!
+//! **Retraction.** Forced at the nominal radius, the surface acts as if it sat about
+//! 0.15 cell sizes outside it: Stokes flow through Zick & Homsy's array came out 13.0 /
+//! 4.9 / 3.5 % slow at 6 / 8.9 / 11.9 cells per diameter, the Stokes drag case 4 % slow
+//! against a body-fitted solution in the same box, the same few per cent at every Re —
+//! an error of the effective radius, falling like $h$. As Breugem (2012, J. Comput.
+//! Phys. 231:4469) does for his immersed boundary, the forced surface is retracted into
+//! the particle by $r_d$ local cell sizes: $R_i$ above is replaced by $R_i - r_d
+//! V_c^{1/3}$ ($V_c$ the volume of the cell being classified) in the classification and
+//! the reconstruction. The particle's volume, void fraction, buoyancy, contacts and the
+//! ω × r of the rigid velocity keep $R_i$. $r_d$ = 0.1 ([`DEFAULT_RETRACTION`]) was chosen
+//! on Zick & Homsy's array from 0, 0.1, 0.15, 0.2, 0.3 (errors at 4.5 / 6 / 8.9 / 11.9
+//! cells per diameter: 0.1 gives +2.3 / −0.1 / −2.2 / −0.3 %, 0.15 +5.2 / +1.9 / +3.5 /
+//! +0.8 %, 0.2 +8 / +3.9 / +5.1 / +2.0 %) and checked on the drag cases, which were not
+//! used to choose it (`meniscus validate drag`). `[coupling] retraction` sets it per case.
 //!
 //! The force on the particles is Eq. 16 summed over their forced cells, with the
 //! hydrostatic pressure put back as the exact buoyancy of the represented volume (see
@@ -51,7 +65,12 @@ pub struct Forcing {
     pub particle: Vec<u32>,
     /// Marker of the cells already classified (local cells).
     mark: Vec<u8>,
+    /// Retraction $r_d$ of the forced surface, in cell sizes (`[coupling] retraction`).
+    pub retraction: f64,
 }
+
+/// Default `[coupling] retraction` (module doc: chosen on Zick & Homsy's array).
+pub const DEFAULT_RETRACTION: f64 = 0.1;
 
 /// Interface cells closer than this many cell sizes to another particle's surface are
 /// left unforced.
@@ -104,6 +123,14 @@ fn across(mesh: &Mesh, c: usize, f: usize) -> (usize, Vec3) {
 }
 
 impl Forcing {
+    /// No cells yet; the forced surface retracted by `retraction` cell sizes.
+    pub fn new(retraction: f64) -> Forcing {
+        Forcing {
+            retraction,
+            ..Forcing::default()
+        }
+    }
+
     /// Classifies the cells around every particle and writes the flow's forcing `b` for
     /// a step of `dt`. `candidates` are the owned cells near the particles (the void
     /// fraction's touched cells); `owner_of(c)` is the particle covering most of cell
@@ -133,6 +160,9 @@ impl Forcing {
             self.mark = vec![0; mesh.n_local()];
         }
         let chi = STIFFNESS * rho / dt;
+        // The forced surface of particle i as seen from cell c (module doc).
+        let retraction = self.retraction;
+        let reff = |i: usize, c: usize| radius[i] - retraction * mesh.cell_volume[c].cbrt();
         let rigid = |i: usize, at: &Vec3| v[i] + w[i].cross(&(at - x[i]));
         // Solid cells first (marked 1), then their neighbours outside (marked 2). Left
         // free (marked 3): cells on the domain boundary, solid cells beside a solid cell
@@ -159,13 +189,13 @@ impl Forcing {
         let mut free = Vec::new();
         for &c in candidates {
             let Some(i) = owner_of(c) else { continue };
-            if signed_gap(&mesh.cell_centre[c], &x[i], radius[i]) >= 0.0 || self.mark[c] != 0 {
+            if signed_gap(&mesh.cell_centre[c], &x[i], reff(i, c)) >= 0.0 || self.mark[c] != 0 {
                 continue;
             }
             let contested = mesh.faces_of(c).iter().any(|&f| {
                 f < mesh.n_internal && {
                     let (n, xn) = across(mesh, c, f);
-                    owner_of(n).is_some_and(|j| j != i && signed_gap(&xn, &x[j], radius[j]) < 0.0)
+                    owner_of(n).is_some_and(|j| j != i && signed_gap(&xn, &x[j], reff(j, n)) < 0.0)
                 }
             });
             if contested || on_boundary(c) {
@@ -191,7 +221,7 @@ impl Forcing {
                 let (n, xn) = across(mesh, c, f);
                 if n >= mesh.n_owned
                     || self.mark[n] != 0
-                    || signed_gap(&xn, &x[i], radius[i]) < 0.0
+                    || signed_gap(&xn, &x[i], reff(i, n)) < 0.0
                     || on_boundary(n)
                 {
                     continue;
@@ -203,7 +233,7 @@ impl Forcing {
                 }
                 self.mark[n] = 2;
                 let shift = xn - mesh.cell_centre[n];
-                self.interface_cell(b, mesh, n, shift, i, x, radius, chi, &rigid);
+                self.interface_cell(b, mesh, n, shift, i, x, reff(i, n), chi, &rigid);
             }
         }
         // Owned cells beside a solid ghost cell (a solid cell of another rank), found
@@ -224,8 +254,8 @@ impl Forcing {
             }
             let (_, ghost_at) = across(mesh, n, f);
             if let Some(i) = (0..x.len()).find(|&i| {
-                signed_gap(&ghost_at, &x[i], radius[i]) < 0.0
-                    && signed_gap(&mesh.cell_centre[n], &x[i], radius[i]) >= 0.0
+                signed_gap(&ghost_at, &x[i], reff(i, n)) < 0.0
+                    && signed_gap(&mesh.cell_centre[n], &x[i], reff(i, n)) >= 0.0
             }) {
                 if near_other(i, &mesh.cell_centre[n], n) {
                     self.mark[n] = 3;
@@ -233,7 +263,7 @@ impl Forcing {
                     continue;
                 }
                 self.mark[n] = 2;
-                self.interface_cell(b, mesh, n, Vec3::zeros(), i, x, radius, chi, &rigid);
+                self.interface_cell(b, mesh, n, Vec3::zeros(), i, x, reff(i, n), chi, &rigid);
             }
         }
         for &c in b.cells.iter().chain(&free) {
@@ -253,14 +283,14 @@ impl Forcing {
         shift: Vec3,
         i: usize,
         x: &[Vec3],
-        radius: &[f64],
+        radius: f64,
         chi: f64,
         rigid: &dyn Fn(usize, &Vec3) -> Vec3,
     ) {
         let xc = mesh.cell_centre[c] + shift;
-        let gap_c = signed_gap(&xc, &x[i], radius[i]).max(0.0);
+        let gap_c = signed_gap(&xc, &x[i], radius).max(0.0);
         let normal = (xc - x[i]).normalize();
-        let ub = rigid(i, &(x[i] + radius[i] * normal));
+        let ub = rigid(i, &(x[i] + radius * normal));
         b.stencil_start.push(b.stencil_face.len());
         let first = b.stencil_face.len();
         let mut wsum = 0.0;
@@ -269,7 +299,7 @@ impl Forcing {
                 continue;
             }
             let (_, xn) = across(mesh, c, f);
-            let gap_n = signed_gap(&(xn + shift), &x[i], radius[i]);
+            let gap_n = signed_gap(&(xn + shift), &x[i], radius);
             // Only neighbours clearly farther out carry the profile.
             if gap_n <= gap_c + 0.25 * mesh.delta[f].norm() {
                 continue;
@@ -316,5 +346,78 @@ impl Forcing {
                 (c, self.particle[k], t)
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::coupling::void_fraction::tests::gmsh_mesh;
+    use crate::coupling::void_fraction::{void_fraction, CellIndex, VoidFraction};
+    use crate::linalg::test_session;
+
+    /// Goal: the retraction moves the forced surface: with `retraction` r the solid
+    /// (rigidly forced) cells are exactly the cells whose centre lies within R - r h of
+    /// the centre, and every other forced cell is a face neighbour of one of them.
+    #[test]
+    fn retraction_moves_the_forced_surface_inward() {
+        let s = test_session();
+        let Some(m) = gmsh_mesh("hex_box.geo", 16, s.world()) else {
+            return;
+        };
+        let (x, r) = (Vec3::new(0.513, 0.507, 0.496), 0.2);
+        let mut vf = VoidFraction::new(&m);
+        void_fraction(&m, &CellIndex::new(&m), &[x], &[r], &mut vf).unwrap();
+        let owner = |c: usize| (vf.owner_particle[c] != u32::MAX).then_some(0);
+        let h = 1.0 / 16.0;
+        let dist = |c: usize| (m.cell_centre[c] - x).norm();
+        let mut solid_sets = Vec::new();
+        for retraction in [0.0, DEFAULT_RETRACTION] {
+            let mut f = Forcing::new(retraction);
+            let mut b = BodyForcing::default();
+            let (v, w) = (Vec3::new(0.0, 0.0, -1.0), Vec3::zeros());
+            f.build(
+                &mut b,
+                &m,
+                vf.touched(),
+                &owner,
+                &[x],
+                &[v],
+                &[w],
+                &[r],
+                1.0,
+                1e-3,
+            );
+            let surface = r - retraction * h;
+            let mut solid: Vec<usize> = b
+                .cells
+                .iter()
+                .copied()
+                .filter(|&c| dist(c) < surface)
+                .collect();
+            solid.sort_unstable();
+            let mut expected: Vec<usize> = (0..m.n_owned).filter(|&c| dist(c) < surface).collect();
+            expected.sort_unstable();
+            assert_eq!(solid, expected, "retraction {retraction}");
+            for &c in b.cells.iter().filter(|&&c| dist(c) >= surface) {
+                let beside_solid = m.faces_of(c).iter().any(|&fc| {
+                    fc < m.n_internal && {
+                        let n = if m.owner[fc] == c {
+                            m.neighbour[fc]
+                        } else {
+                            m.owner[fc]
+                        };
+                        dist(n) < surface
+                    }
+                });
+                assert!(
+                    beside_solid,
+                    "retraction {retraction}: cell {c} forced, not beside a solid cell"
+                );
+            }
+            solid_sets.push(expected.len());
+        }
+        // The shell between R - r h and R holds cells, so the two differ.
+        assert!(solid_sets[1] < solid_sets[0], "{solid_sets:?}");
     }
 }

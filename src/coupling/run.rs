@@ -175,7 +175,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     }
     let mut vf = VoidFraction::new(&mesh);
     let implicit = coupling.forcing == ForcingKind::Implicit;
-    let mut forcing = Forcing::default();
+    let mut forcing = Forcing::new(coupling.retraction);
     crate::log0!(
         rank,
         "meniscus: coupled run, {} cells on {} rank(s), {} particles, CFD dt {:.3e} s, DEM dt <= {:.3e} s",

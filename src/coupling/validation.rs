@@ -41,6 +41,9 @@ pub struct Options {
     pub reuse: bool,
     /// gmsh parameters overriding every run's mesh (`--param h=0.0004`).
     pub params: Vec<(String, f64)>,
+    /// drag: the runs to make (folder names: `case1` .. `case7`, `case4-wide`,
+    /// `case5-wide`); empty: all.
+    pub only: Vec<String>,
 }
 
 impl Options {
@@ -67,6 +70,9 @@ pub fn run(
     use mpi::traits::Communicator;
     if name == "zick-homsy" && !opts.params.is_empty() {
         return Err("zick-homsy runs its own ladder of cells per diameter: no --param".into());
+    }
+    if !opts.only.is_empty() && name != "drag" {
+        return Err(format!("validate {name}: --only applies to drag"));
     }
     let rank = comm.rank();
     if rank == 0 {
@@ -98,6 +104,7 @@ fn steady_run(
     case: &Case,
     n: u32,
     forcing: ForcingKind,
+    retraction: Option<f64>,
     out: &Path,
     comm: &SimpleCommunicator,
 ) -> Result<(f64, f64, f64, f64), String> {
@@ -106,9 +113,13 @@ fn steady_run(
     let mut c = case.with_mesh(None, params);
     if let Some(cp) = c.file.coupling.as_mut() {
         cp.forcing = forcing;
+        if let Some(r) = retraction {
+            cp.retraction = r;
+        }
     }
+    let tag = retraction.map_or(String::new(), |r| format!("-r{r}"));
     let opts = RunOptions {
-        out: Some(out.join(format!("N{n}-{forcing:?}").to_lowercase())),
+        out: Some(out.join(format!("N{n}-{forcing:?}{tag}").to_lowercase())),
         write_fields: Some(false),
         variant: None,
         progress: false,
@@ -159,16 +170,10 @@ fn zick_homsy(
     let mut rows = Vec::new();
     let mut err_series = Vec::new();
     for &n in ladder {
-        let (us, f, wall, cells) = steady_run(&case, n, ForcingKind::Implicit, out, comm)?;
+        let (us, f, wall, cells) = steady_run(&case, n, ForcingKind::Implicit, None, out, comm)?;
         let per_d = 2.0 * a * n as f64;
-        // 15 % at 6 cells per diameter, 5 % from 9 on; coarser levels reported only.
-        let tol = if per_d >= 8.9 {
-            0.05
-        } else if per_d >= 5.9 {
-            0.15
-        } else {
-            f64::INFINITY
-        };
+        // 3 % from 6 cells per diameter on; coarser levels reported only.
+        let tol = if per_d >= 5.9 { 0.03 } else { f64::INFINITY };
         let row = Row::relative(
             format!("U_s, {per_d:.1} cells/d ({cells:.0} cells)"),
             us,
@@ -186,10 +191,24 @@ fn zick_homsy(
             0.0,
         ));
     }
+    // The nominal surface (no retraction) for contrast: 13.0 / 4.9 / 3.5 % slow at 6 /
+    // 8.9 / 11.9 cells per diameter when it was the default.
+    if !quick {
+        let n = 24;
+        let (us, _, wall, _) = steady_run(&case, n, ForcingKind::Implicit, Some(0.0), out, comm)?;
+        let per_d = 2.0 * a * n as f64;
+        rows.push(Row::relative(
+            format!("U_s, forced surface not retracted (retraction = 0), {per_d:.1} cells/d"),
+            us,
+            u_ref,
+            f64::INFINITY,
+            wall,
+        ));
+    }
     // The paper's coupling as printed (flow step ignoring the particle, weighted
     // imposition, Eq. 16 with the pressure weighted): reported for contrast.
     let n = 16;
-    let (us, f, wall, _) = steady_run(&case, n, ForcingKind::Paper, out, comm)?;
+    let (us, f, wall, _) = steady_run(&case, n, ForcingKind::Paper, None, out, comm)?;
     let per_d = 2.0 * a * n as f64;
     rows.push(Row::relative(
         format!("U_s, paper coupling, {per_d:.1} cells/d"),
@@ -667,13 +686,28 @@ fn drag(
     use mpi::traits::Communicator;
     let quick = opts.quick;
     let (d, width, rho_p, rho_f, g) = (0.002, 0.02, 3000.0, 1000.0, 9.81);
+    let known: Vec<String> = (1..=7)
+        .map(|k| format!("case{k}"))
+        .chain(["case4-wide".into(), "case5-wide".into()])
+        .collect();
+    if let Some(bad) = opts.only.iter().find(|o| !known.contains(o)) {
+        return Err(format!(
+            "validate drag --only: unknown run `{bad}` (known: {})",
+            known.join(", ")
+        ));
+    }
+    let wanted = |name: &str| opts.only.is_empty() || opts.only.iter().any(|o| o == name);
     let which: Vec<usize> = if quick { vec![0] } else { (0..7).collect() };
+    let which: Vec<usize> = which
+        .into_iter()
+        .filter(|k| wanted(&format!("case{}", k + 1)))
+        .collect();
     let peer_path = cases.join("drag/openfoam_wall_factor.csv");
     let peer = body_fitted::read(&peer_path)?;
     let mut rows = Vec::new();
     let mut cd_num = Vec::new();
     let mut curves = Vec::new();
-    let mut terminal = Vec::new();
+    let mut terminal = std::collections::BTreeMap::new();
     for k in which {
         let (mu, u_paper) = DRAG_CASES[k];
         let path = cases.join(format!("drag/case{}.toml", k + 1));
@@ -782,7 +816,7 @@ fn drag(
         });
         cd_num.push((re, cd));
         curves.push((format!("mu = {mu} Pa s"), curve));
-        terminal.push(u);
+        terminal.insert(k, u);
     }
     // The wall-effect check: cases 4 and 5 (Re ~ 3 and ~ 30) in a box three times as
     // wide, the same cells around the sphere. The ratio to the 20 mm box is the box's
@@ -790,6 +824,9 @@ fn drag(
     // correct with.
     let wide: &[usize] = if quick { &[] } else { &[3, 4] };
     for &k in wide {
+        if !wanted(&format!("case{}-wide", k + 1)) {
+            continue;
+        }
         let (mu, _) = DRAG_CASES[k];
         let wide_width = 0.06;
         let path = cases.join(format!("drag/case{}_wide.toml", k + 1));
@@ -804,7 +841,10 @@ fn drag(
         let re = rho_f * u_wide * d / mu;
         let f_ratio =
             wall_factor_square_duct(d, width, re) / wall_factor_square_duct(d, wide_width, re);
-        if let (Some(a), Some(b)) = (
+        // The ratios need the 20 mm run (absent under --only without it).
+        let u20 = terminal.get(&k).copied();
+        if let (Some(u20), Some(a), Some(b)) = (
+            u20,
             body_fitted::find(&peer, mu, width, 0),
             body_fitted::find(&peer, mu, wide_width, 0),
         ) {
@@ -813,7 +853,7 @@ fn drag(
                     "case {}: the 20 mm box's wall factor u_t(20 mm) / u_t(60 mm) vs body-fitted OpenFOAM's",
                     k + 1
                 ),
-                terminal[k] / u_wide,
+                u20 / u_wide,
                 a.u_t / b.u_t,
                 f64::INFINITY,
                 0.0,
@@ -829,16 +869,18 @@ fn drag(
             f64::INFINITY,
             wall,
         ));
-        rows.push(Row::relative(
-            format!(
-                "case {}: the 20 mm box's wall factor u_t(20 mm) / u_t(60 mm) vs Di Felice's f(20 mm) / f(60 mm)",
-                k + 1
-            ),
-            terminal[k] / u_wide,
-            f_ratio,
-            f64::INFINITY,
-            0.0,
-        ));
+        if let Some(u20) = u20 {
+            rows.push(Row::relative(
+                format!(
+                    "case {}: the 20 mm box's wall factor u_t(20 mm) / u_t(60 mm) vs Di Felice's f(20 mm) / f(60 mm)",
+                    k + 1
+                ),
+                u20 / u_wide,
+                f_ratio,
+                f64::INFINITY,
+                0.0,
+            ));
+        }
     }
     let plot = if comm.rank() == 0 {
         let p = out.join("drag.png");

@@ -535,7 +535,7 @@ pub fn tet_negative_fraction(d: [f64; 4]) -> f64 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     //! The closed form against exact volumes, solid-volume convergence on hexahedra and
     //! tetrahedra (gmsh ladders; skipped without gmsh), continuity in the particle
     //! position, locality of the work and of the reset, overlapping particles, periodic
@@ -560,7 +560,7 @@ mod tests {
     /// `geo` at resolution `n` meshed by gmsh into a temporary file (one per process and
     /// rank, removed once read) and distributed over `comm`, or `None` with a message if
     /// gmsh is not installed.
-    fn gmsh_mesh(geo: &str, n: usize, comm: &SimpleCommunicator) -> Option<Mesh> {
+    pub(crate) fn gmsh_mesh(geo: &str, n: usize, comm: &SimpleCommunicator) -> Option<Mesh> {
         if std::process::Command::new("gmsh")
             .arg("--version")
             .output()
