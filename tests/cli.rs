@@ -448,3 +448,22 @@ fn validate_param_only_for_the_coupling_sets() {
         assert!(!o.exists(), "{name}");
     }
 }
+
+/// Goal: `validate drag --only` names an unknown run and the runs it knows; `--only` on
+/// another validation is refused; both exit 2 and write nothing.
+#[test]
+fn validate_only_picks_drag_runs() {
+    let d = tmpdir("validate-only");
+    for (name, only, expect) in [
+        ("drag", "case5,case9", "unknown run `case9`"),
+        ("dkt", "case1", "--only applies to drag"),
+        ("restitution", "case1", "--only applies to drag"),
+    ] {
+        let o = d.join(name);
+        let out = meniscus(&["validate", name, "--only", only, "--out", s(&o)]);
+        assert_eq!(out.status.code(), Some(2), "{name}");
+        assert!(stderr(&out).contains(expect), "{}", stderr(&out));
+        assert!(!o.exists(), "{name}");
+    }
+    assert!(stderr(&meniscus(&["validate", "drag", "--only", "x"])).contains("case5-wide"));
+}

@@ -74,6 +74,12 @@ pub fn run(
     if !opts.only.is_empty() && name != "drag" {
         return Err(format!("validate {name}: --only applies to drag"));
     }
+    if let Some(bad) = opts.only.iter().find(|o| !DRAG_RUNS.contains(&o.as_str())) {
+        return Err(format!(
+            "validate drag --only: unknown run `{bad}` (known: {})",
+            DRAG_RUNS.join(", ")
+        ));
+    }
     let rank = comm.rank();
     if rank == 0 {
         std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
@@ -673,6 +679,19 @@ const DRAG_CASES: [(f64, f64); 7] = [
     (0.003, 0.2317),
 ];
 
+/// The runs of the drag validation (their folders; `--only` picks from these).
+const DRAG_RUNS: [&str; 9] = [
+    "case1",
+    "case2",
+    "case3",
+    "case4",
+    "case5",
+    "case6",
+    "case7",
+    "case4-wide",
+    "case5-wide",
+];
+
 /// The quick drag variant: case 1 (Stokes regime) to this time [s]; the wake reaches the
 /// side walls in about W²/(4ν) = 0.04 s.
 const QUICK_DRAG_END: f64 = 0.05;
@@ -686,16 +705,6 @@ fn drag(
     use mpi::traits::Communicator;
     let quick = opts.quick;
     let (d, width, rho_p, rho_f, g) = (0.002, 0.02, 3000.0, 1000.0, 9.81);
-    let known: Vec<String> = (1..=7)
-        .map(|k| format!("case{k}"))
-        .chain(["case4-wide".into(), "case5-wide".into()])
-        .collect();
-    if let Some(bad) = opts.only.iter().find(|o| !known.contains(o)) {
-        return Err(format!(
-            "validate drag --only: unknown run `{bad}` (known: {})",
-            known.join(", ")
-        ));
-    }
     let wanted = |name: &str| opts.only.is_empty() || opts.only.iter().any(|o| o == name);
     let which: Vec<usize> = if quick { vec![0] } else { (0..7).collect() };
     let which: Vec<usize> = which
