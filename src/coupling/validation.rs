@@ -938,6 +938,8 @@ fn drag(
              C_d raw as in the paper's Table 4; the box's own wall factor from cases 4 and 5 in a 60 mm box{}",
             if quick {
                 format!("; quick: case 1 at 5 cells per diameter to t = {QUICK_DRAG_END} s")
+            } else if !opts.only.is_empty() {
+                format!("; only the runs {} (--only)", opts.only.join(", "))
             } else {
                 String::new()
             }
