@@ -197,32 +197,34 @@ fn zick_homsy(
             0.0,
         ));
     }
-    // The nominal surface (no retraction) for contrast: 13.0 / 4.9 / 3.5 % slow at 6 /
-    // 8.9 / 11.9 cells per diameter when it was the default.
-    if !quick {
-        let n = 24;
-        let (us, _, wall, _) = steady_run(&case, n, ForcingKind::Implicit, Some(0.0), out, comm)?;
+    // A variant at n cells per side, its U_s row reported for contrast (no tolerance);
+    // returns its fluid force and cells per diameter.
+    let mut contrast = |n: u32, kind: ForcingKind, retraction: Option<f64>, what: &str| {
+        let (us, f, wall, _) = steady_run(&case, n, kind, retraction, out, comm)?;
         let per_d = 2.0 * a * n as f64;
         rows.push(Row::relative(
-            format!("U_s, forced surface not retracted (retraction = 0), {per_d:.1} cells/d"),
+            format!("U_s, {what}, {per_d:.1} cells/d"),
             us,
             u_ref,
             f64::INFINITY,
             wall,
         ));
+        Ok::<_, String>((f, per_d))
+    };
+    // The nominal surface (no retraction): 13.0 / 4.9 / 3.5 % slow at 6 / 8.9 / 11.9
+    // cells per diameter when it was the default.
+    if !quick {
+        contrast(
+            24,
+            ForcingKind::Implicit,
+            Some(0.0),
+            "forced surface not retracted (retraction = 0)",
+        )?;
     }
     // The paper's coupling as printed (flow step ignoring the particle, weighted
-    // imposition, Eq. 16 with the pressure weighted): reported for contrast.
-    let n = 16;
-    let (us, f, wall, _) = steady_run(&case, n, ForcingKind::Paper, None, out, comm)?;
-    let per_d = 2.0 * a * n as f64;
-    rows.push(Row::relative(
-        format!("U_s, paper coupling, {per_d:.1} cells/d"),
-        us,
-        u_ref,
-        f64::INFINITY,
-        wall,
-    ));
+    // imposition, Eq. 16 with the pressure weighted).
+    let (f, per_d) = contrast(16, ForcingKind::Paper, None, "paper coupling")?;
+    let us = rows.last().map_or(f64::NAN, |r| r.value);
     rows.push(Row::relative(
         format!("fluid force, paper coupling, {per_d:.1} cells/d"),
         f,
