@@ -254,8 +254,9 @@ impl Forcing {
             }
             let (_, ghost_at) = across(mesh, n, f);
             if let Some(i) = (0..x.len()).find(|&i| {
-                signed_gap(&ghost_at, &x[i], reff(i, n)) < 0.0
-                    && signed_gap(&mesh.cell_centre[n], &x[i], reff(i, n)) >= 0.0
+                let r = reff(i, n);
+                signed_gap(&ghost_at, &x[i], r) < 0.0
+                    && signed_gap(&mesh.cell_centre[n], &x[i], r) >= 0.0
             }) {
                 if near_other(i, &mesh.cell_centre[n], n) {
                     self.mark[n] = 3;
@@ -371,7 +372,7 @@ mod tests {
         let owner = |c: usize| (vf.owner_particle[c] != u32::MAX).then_some(0);
         let h = 1.0 / 16.0;
         let dist = |c: usize| (m.cell_centre[c] - x).norm();
-        let mut solid_sets = Vec::new();
+        let mut solid_counts = Vec::new();
         for retraction in [0.0, DEFAULT_RETRACTION] {
             let mut f = Forcing::new(retraction);
             let mut b = BodyForcing::default();
@@ -415,9 +416,9 @@ mod tests {
                     "retraction {retraction}: cell {c} forced, not beside a solid cell"
                 );
             }
-            solid_sets.push(expected.len());
+            solid_counts.push(expected.len());
         }
         // The shell between R - r h and R holds cells, so the two differ.
-        assert!(solid_sets[1] < solid_sets[0], "{solid_sets:?}");
+        assert!(solid_counts[1] < solid_counts[0], "{solid_counts:?}");
     }
 }

@@ -198,7 +198,7 @@ fn zick_homsy(
         ));
     }
     // A variant at n cells per side, its U_s row reported for contrast (no tolerance);
-    // returns its fluid force and cells per diameter.
+    // returns its U_s, fluid force and cells per diameter.
     let mut contrast = |n: u32, kind: ForcingKind, retraction: Option<f64>, what: &str| {
         let (us, f, wall, _) = steady_run(&case, n, kind, retraction, out, comm)?;
         let per_d = 2.0 * a * n as f64;
@@ -209,7 +209,7 @@ fn zick_homsy(
             f64::INFINITY,
             wall,
         ));
-        Ok::<_, String>((f, per_d))
+        Ok::<_, String>((us, f, per_d))
     };
     // The nominal surface (no retraction): 13.0 / 4.9 / 3.5 % slow at 6 / 8.9 / 11.9
     // cells per diameter when it was the default.
@@ -223,8 +223,7 @@ fn zick_homsy(
     }
     // The paper's coupling as printed (flow step ignoring the particle, weighted
     // imposition, Eq. 16 with the pressure weighted).
-    let (f, per_d) = contrast(16, ForcingKind::Paper, None, "paper coupling")?;
-    let us = rows.last().map_or(f64::NAN, |r| r.value);
+    let (us, f, per_d) = contrast(16, ForcingKind::Paper, None, "paper coupling")?;
     rows.push(Row::relative(
         format!("fluid force, paper coupling, {per_d:.1} cells/d"),
         f,
@@ -708,9 +707,7 @@ fn drag(
     let quick = opts.quick;
     let (d, width, rho_p, rho_f, g) = (0.002, 0.02, 3000.0, 1000.0, 9.81);
     let wanted = |name: &str| opts.only.is_empty() || opts.only.iter().any(|o| o == name);
-    let which: Vec<usize> = if quick { vec![0] } else { (0..7).collect() };
-    let which: Vec<usize> = which
-        .into_iter()
+    let which: Vec<usize> = (0..if quick { 1 } else { 7 })
         .filter(|k| wanted(&format!("case{}", k + 1)))
         .collect();
     let peer_path = cases.join("drag/openfoam_wall_factor.csv");
