@@ -84,8 +84,9 @@ pub enum Command {
         /// `--param h=0.0004` (drag at 5 cells per diameter).
         #[arg(long = "param", value_name = "KEY=VALUE", value_parser = parse_param)]
         params: Vec<(String, f64)>,
-        /// drag: run only these of its runs (comma-separated: case1 .. case7, case4-wide,
-        /// case5-wide); the rows of the others are left out.
+        /// drag, ten-cate: run only these of its runs (comma-separated; drag: case1 ..
+        /// case7, case4-wide, case5-wide; ten-cate: e1, e1-lubrication, e2, e3, e4); the
+        /// rows of the others are left out.
         #[arg(long, value_delimiter = ',')]
         only: Vec<String>,
         /// The cases folder (default: ./cases, else the source tree's).

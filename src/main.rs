@@ -203,7 +203,7 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
             }
             if !only.is_empty() {
                 return Err(SimError::Input(format!(
-                    "validate {name}: --only applies to drag"
+                    "validate {name}: --only applies to drag and ten-cate"
                 )));
             }
             if !params.is_empty() {

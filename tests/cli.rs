@@ -449,15 +449,20 @@ fn validate_param_only_for_the_coupling_sets() {
     }
 }
 
-/// Goal: `validate drag --only` names an unknown run and the runs it knows; `--only` on
+/// Goal: `validate drag/ten-cate --only` names an unknown run and the runs it knows; `--only` on
 /// another validation is refused; both exit 2 and write nothing.
 #[test]
-fn validate_only_picks_drag_runs() {
+fn validate_only_picks_known_runs() {
     let d = tmpdir("validate-only");
     for (name, only, expect) in [
         ("drag", "case5,case9", "unknown run `case9`"),
-        ("dkt", "case1", "--only applies to drag"),
-        ("restitution", "case1", "--only applies to drag"),
+        ("ten-cate", "e1,case5", "unknown run `case5`"),
+        ("dkt", "case1", "--only applies to drag and ten-cate"),
+        (
+            "restitution",
+            "case1",
+            "--only applies to drag and ten-cate",
+        ),
     ] {
         let o = d.join(name);
         let out = meniscus(&["validate", name, "--only", only, "--out", s(&o)]);
@@ -466,4 +471,5 @@ fn validate_only_picks_drag_runs() {
         assert!(!o.exists(), "{name}");
     }
     assert!(stderr(&meniscus(&["validate", "drag", "--only", "x"])).contains("case5-wide"));
+    assert!(stderr(&meniscus(&["validate", "ten-cate", "--only", "x"])).contains("e1-lubrication"));
 }

@@ -36,6 +36,7 @@ use crate::flow::Flow;
 use crate::linalg::{Ksp, PVec};
 use crate::mesh::{Mesh, Vec3};
 use crate::simulation::SimError;
+use mpi::topology::Communicator;
 
 use super::void_fraction::VoidFraction;
 
@@ -178,7 +179,20 @@ impl Projection {
         self.x
             .copy_from_local(&vec![0.0; mesh.n_owned])
             .map_err(fail)?;
-        let stats = self.ksp.solve(&self.b, &mut self.x).map_err(fail)?;
+        // A BoomerAMG hierarchy that turns indefinite in round-off (seen at rtol 1e-10
+        // with the implicit forcing's small right-hand sides) gives way to smoothed
+        // aggregation for the rest of the run.
+        let (stats, failed) = self
+            .ksp
+            .solve_or_switch_pc(&self.b, &mut self.x, "gamg")
+            .map_err(fail)?;
+        if let Some(failed) = failed {
+            crate::log0!(
+                mesh.comm.rank(),
+                "meniscus: step {step}: coupling correction (phi_r): {failed}; switched to \
+                 gamg for the rest of the run (choose with -phi_r_pc_type)"
+            );
+        }
         self.x
             .copy_to_local(&mut self.phi_r.values[..mesh.n_owned])
             .map_err(fail)?;

@@ -115,19 +115,13 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         .ok_or_else(|| SimError::Input("no [coupling] section".into()))?;
     let (mesh, quality, mut timers, (t0, cpu0)) = crate::simulation::start_run(case, comm)?;
     crate::simulation::configure_flow_solvers(case)?;
-    // With the implicit forcing the correction's right-hand side is only the small
-    // remainder of the forced flow step, and CG + BoomerAMG at rtol 1e-10 of it ran into
-    // round-off: DIVERGED_INDEFINITE_PC (ten Cate E4 at 4 cells per diameter, step 76).
-    // Smoothed aggregation stays SPD there, as for the pressure.
-    let phi_r_defaults = if coupling.forcing == ForcingKind::Implicit {
-        vec![
-            ("-phi_r_ksp_type".to_string(), Some("cg".to_string())),
-            ("-phi_r_ksp_rtol".to_string(), Some("1e-10".to_string())),
-            ("-phi_r_pc_type".to_string(), Some("gamg".to_string())),
-        ]
-    } else {
-        crate::linalg::poisson_options("phi_r_")
-    };
+    // The correction is a plain Laplacian (constant matrix, its hierarchy built once):
+    // CG + BoomerAMG with the pressure defaults, 19 iterations a step against GAMG's 33
+    // at rtol 1e-10 (drag case 5, 206k cells: correction 12.3 s -> 7.2 s over 11 steps,
+    // the whole step 24.6 s -> 18.4 s, the particle velocity equal to 1e-14). Should
+    // BoomerAMG turn indefinite in round-off on the implicit forcing's small right-hand
+    // sides, `Projection::correct` switches to GAMG for the rest of the run.
+    let phi_r_defaults = crate::linalg::poisson_options("phi_r_");
     crate::simulation::configure_solver(case, "phi_r", "phi_r_", None, &phi_r_defaults)?;
     let scene = crate::particles::run::scene(case, comm)?;
     if let Some(w) = &scene.dt_warning {

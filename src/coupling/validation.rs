@@ -41,8 +41,8 @@ pub struct Options {
     pub reuse: bool,
     /// gmsh parameters overriding every run's mesh (`--param h=0.0004`).
     pub params: Vec<(String, f64)>,
-    /// drag: the runs to make (folder names: `case1` .. `case7`, `case4-wide`,
-    /// `case5-wide`); empty: all.
+    /// drag and ten-cate: the runs to make (folder names: [`DRAG_RUNS`],
+    /// [`TEN_CATE_RUNS`]); empty: all.
     pub only: Vec<String>,
 }
 
@@ -71,14 +71,22 @@ pub fn run(
     if name == "zick-homsy" && !opts.params.is_empty() {
         return Err("zick-homsy runs its own ladder of cells per diameter: no --param".into());
     }
-    if !opts.only.is_empty() && name != "drag" {
-        return Err(format!("validate {name}: --only applies to drag"));
-    }
-    if let Some(bad) = opts.only.iter().find(|o| !DRAG_RUNS.contains(&o.as_str())) {
-        return Err(format!(
-            "validate drag --only: unknown run `{bad}` (known: {})",
-            DRAG_RUNS.join(", ")
-        ));
+    if !opts.only.is_empty() {
+        let known: &[&str] = match name {
+            "drag" => &DRAG_RUNS,
+            "ten-cate" => &TEN_CATE_RUNS,
+            _ => {
+                return Err(format!(
+                    "validate {name}: --only applies to drag and ten-cate"
+                ))
+            }
+        };
+        if let Some(bad) = opts.only.iter().find(|o| !known.contains(&o.as_str())) {
+            return Err(format!(
+                "validate {name} --only: unknown run `{bad}` (known: {})",
+                known.join(", ")
+            ));
+        }
     }
     let rank = comm.rank();
     if rank == 0 {
@@ -442,6 +450,9 @@ const TEN_CATE: [(&str, &str, &str); 4] = [
     ("E4", "e4", "Re32_2"),
 ];
 
+/// The runs of the ten Cate validation (their folders; `--only` picks from these).
+pub const TEN_CATE_RUNS: [&str; 5] = ["e1", "e1-lubrication", "e2", "e3", "e4"];
+
 /// One coupled run of `case` (with the parameter overrides of `opts`) into `dir`: its
 /// wall time and cells. With `opts.reuse`, a finished run already in `dir` (its
 /// summary.json newer than the case file) is read instead of run again.
@@ -534,6 +545,13 @@ fn ten_cate(
         let mut variants = vec![(false, out.join(file))];
         if k == 0 && !quick {
             variants.push((true, out.join("e1-lubrication")));
+        }
+        variants.retain(|(_, dir)| {
+            let run = dir.file_name().and_then(|f| f.to_str()).unwrap_or_default();
+            opts.only.is_empty() || opts.only.iter().any(|o| o == run)
+        });
+        if variants.is_empty() {
+            continue;
         }
         for (lub, dir) in variants {
             let mut c = case.clone();
@@ -681,7 +699,7 @@ const DRAG_CASES: [(f64, f64); 7] = [
 ];
 
 /// The runs of the drag validation (their folders; `--only` picks from these).
-const DRAG_RUNS: [&str; 9] = [
+pub const DRAG_RUNS: [&str; 9] = [
     "case1",
     "case2",
     "case3",

@@ -183,6 +183,48 @@ impl Ksp {
         })
     }
 
+    /// [`Ksp::solve`], and if it fails because the preconditioner broke down
+    /// (`DIVERGED_INDEFINITE_PC`, `DIVERGED_BREAKDOWN`, `DIVERGED_PC_FAILED`), switches
+    /// the preconditioner to `fallback_pc` for good and solves again from the same initial
+    /// `x`. Returns the stats and, after a switch, what failed (for the caller's log).
+    /// Other failures (iteration limit, NaN) are returned as they are: a new
+    /// preconditioner would not cure them. Collective.
+    pub fn solve_or_switch_pc(
+        &mut self,
+        b: &PVec,
+        x: &mut PVec,
+        fallback_pc: &str,
+    ) -> Result<(SolveStats, Option<String>), LinalgError> {
+        let mut x0 = x.duplicate()?;
+        x0.copy_from(x)?;
+        match self.solve(b, x) {
+            Ok(stats) => Ok((stats, None)),
+            Err(LinalgError::Diverged {
+                reason,
+                reason_name,
+                iterations,
+            }) if matches!(
+                reason,
+                ffi::KSP_DIVERGED_INDEFINITE_PC
+                    | ffi::KSP_DIVERGED_BREAKDOWN
+                    | ffi::KSP_DIVERGED_PC_FAILED
+            ) && self.pc_type()? != fallback_pc =>
+            {
+                let failed = format!(
+                    "{} preconditioner: {reason_name} after {iterations} iterations",
+                    self.pc_type()?
+                );
+                self.set_pc_type(fallback_pc)?;
+                // The PC keeps its failure across a change of type.
+                petsc_call!(ffi::PCSetFailedReason(self.pc()?, ffi::PC_NOERROR))?;
+                x.copy_from(&x0)?;
+                let stats = self.solve(b, x)?;
+                Ok((stats, Some(failed)))
+            }
+            Err(e) => Err(e),
+        }
+    }
+
     /// The Krylov method's name (`KSPGetType`), `""` before one is chosen.
     pub fn ksp_type(&self) -> Result<String, LinalgError> {
         let mut t: ffi::KSPType = std::ptr::null();

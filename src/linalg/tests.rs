@@ -132,6 +132,55 @@ fn neumann_laplacian_with_constant_nullspace() {
     assert!(rel < 1e-9, "relative residual {rel:e}");
 }
 
+/// A preconditioner that breaks down is replaced and the solve redone: LU of the singular
+/// Neumann Laplacian meets a zero pivot (`DIVERGED_PC_FAILED`); Jacobi-CG then solves
+/// the consistent system. An iteration limit is not a breakdown and stays an error.
+#[test]
+fn broken_preconditioner_is_switched() {
+    let s = test_session();
+    let world = s.world();
+    if world.size() > 1 {
+        return; // serial LU
+    }
+    let n = 10;
+    let a = laplacian_1d(world, n, 1.0, true);
+    let (mut x, mut b) = a.create_vecs().expect("vecs");
+    b.set_values(&[0, (n - 1) as i32], &[1.0, -1.0])
+        .expect("set");
+    b.assemble().expect("assemble");
+    let residual = |x: &PVec| {
+        let mut r = b.duplicate().expect("dup");
+        a.mult(x, &mut r).expect("mult");
+        r.axpy(-1.0, &b).expect("axpy");
+        r.norm(NormType::Two).expect("norm")
+    };
+    let mut ksp = Ksp::new(world, "switch_").expect("ksp");
+    ksp.set_operators(&a).expect("ops");
+    ksp.set_type("cg").expect("cg");
+    ksp.set_pc_type("lu").expect("lu");
+    ksp.set_tolerances(1e-12, 1e-50).expect("tol");
+    let (stats, failed) = ksp.solve_or_switch_pc(&b, &mut x, "jacobi").expect("solve");
+    let failed = failed.expect("the LU preconditioner must have failed");
+    assert!(
+        failed.contains("lu") && failed.contains("DIVERGED_PC_FAILED"),
+        "{failed}"
+    );
+    assert_eq!(ksp.pc_type().expect("pc"), "jacobi");
+    assert!(stats.reason > 0 && residual(&x) < 1e-10, "{stats:?}");
+    // The switch is for good: the next solve uses Jacobi without a report.
+    x.set_all(0.0).expect("zero");
+    let (_, again) = ksp.solve_or_switch_pc(&b, &mut x, "jacobi").expect("solve");
+    assert!(again.is_none());
+    // Too few iterations is not the preconditioner's fault.
+    ksp.set_max_iterations(1).expect("max_it");
+    x.set_all(0.0).expect("zero");
+    match ksp.solve_or_switch_pc(&b, &mut x, "none") {
+        Err(LinalgError::Diverged { reason_name, .. }) => assert_eq!(reason_name, "DIVERGED_ITS"),
+        other => panic!("expected DIVERGED_ITS, got {other:?}"),
+    }
+    assert_eq!(ksp.pc_type().expect("pc"), "jacobi");
+}
+
 /// One Vec/Mat/Ksp lifetime with a hypre solve.
 fn create_solve_destroy(world: &impl Communicator) {
     let a = laplacian_1d(world, 10, 0.1, false);
