@@ -159,6 +159,8 @@ fn broken_preconditioner_is_switched() {
     ksp.set_type("cg").expect("cg");
     ksp.set_pc_type("lu").expect("lu");
     ksp.set_tolerances(1e-12, 1e-50).expect("tol");
+    // As the coupling correction keeps it: the switch must still set the new PC up.
+    ksp.set_reuse_preconditioner(true).expect("reuse");
     let (stats, failed) = ksp.solve_or_switch_pc(&b, &mut x, "jacobi").expect("solve");
     let failed = failed.expect("the LU preconditioner must have failed");
     assert!(
