@@ -727,7 +727,15 @@ fn load_distributed(case: &Case, msh: &Path, comm: &SimpleCommunicator) -> Resul
         .flat_map(|m| m.periodic.iter())
         .map(|[a, b]| crate::mesh::periodic::PeriodicPair::new(a, b))
         .collect();
-    Ok(Mesh::read_periodic(msh, comm, &pairs)?)
+    let boxes: &[crate::mesh::refine::RefineBox] =
+        case.file.mesh.as_ref().map_or(&[], |m| &m.refine[..]);
+    if boxes.is_empty() {
+        return Ok(Mesh::read_periodic(msh, comm, &pairs)?);
+    }
+    let raw = crate::mesh::gmsh::read_gmsh(msh).map_err(MeshError::from)?;
+    let raw = crate::mesh::refine::refine(&raw, boxes)
+        .map_err(|e| SimError::Input(format!("{}: {e}", case.path.display())))?;
+    Ok(Mesh::distribute_periodic(&raw, comm, &pairs)?)
 }
 
 /// Evaluates the case's `[[compare]]` sections against the final fields.

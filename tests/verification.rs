@@ -59,6 +59,36 @@ fn poisson_mms_hex_second_order() {
     );
 }
 
+/// Goal: local refinement (hanging faces) keeps second order and pays where it is put:
+/// hex_box N = 8, 16, 32 with the central box split once (1387 / 9199 / 67159 cells);
+/// measured 2.10, and at N = 16 an L2 error of 5.80e-4 against the unrefined mesh's
+/// 1.14e-3 (run beside it).
+#[test]
+fn poisson_mms_refined_hex_order() {
+    let st = study("cases/poisson-mms/refined.toml", 3, "mms-refined");
+    let p = order(&st);
+    assert!(p >= 1.9, "observed L2 order {p} < 1.9");
+    let levels = st["levels"].as_array().unwrap();
+    let cells = levels[1]["cells"].as_f64().unwrap();
+    assert!(cells > 4096.0 && cells < 8.0 * 4096.0, "{cells} cells");
+    let err = levels[1]["metrics"]["l2_error"].as_f64().unwrap();
+    let dir = tmpdir("mms-unrefined-16");
+    let out = meniscus(&[
+        "run",
+        "cases/poisson-mms/case.toml",
+        "--param",
+        "N=16",
+        "--no-fields",
+        "--out",
+        s(&dir),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let plain = json(&dir.join("summary.json"))["metrics"]["l2_error"]
+        .as_f64()
+        .unwrap();
+    assert!(err < 0.6 * plain, "L2 error {err} refined, {plain} not");
+}
+
 /// Goal: second order on skewed, non-orthogonal hexahedra (max ~31 deg) with deferred
 /// correction. Mesh: distorted_hex_box N = 8, 16, 32.
 #[test]

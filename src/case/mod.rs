@@ -75,6 +75,11 @@ pub struct MeshSection {
     /// Periodic patch pairs, e.g. `[["xmin", "xmax"]]`.
     #[serde(default)]
     pub periodic: Vec<[String; 2]>,
+    /// Local refinement of a hexahedral mesh (`[[mesh.refine]]` tables `min`, `max`,
+    /// `level`): the cells overlapping each box split `level` times, face neighbours kept
+    /// within one level ([`crate::mesh::refine`]).
+    #[serde(default)]
+    pub refine: Vec<crate::mesh::refine::RefineBox>,
 }
 
 /// Gradient scheme used by explicit corrections.

@@ -679,6 +679,7 @@ fn build(
         cells,
         boundary_faces,
         patches,
+        split_faces: Default::default(),
     })
 }
 

@@ -31,6 +31,7 @@ pub mod halo;
 pub mod periodic;
 pub mod quality;
 pub mod raw;
+pub mod refine;
 pub mod topology;
 
 use std::path::{Path, PathBuf};

@@ -148,6 +148,10 @@ pub struct RawMesh {
     pub boundary_faces: Vec<RawBoundaryFace>,
     /// Patch names, indexed by [`RawBoundaryFace::patch`]; unique.
     pub patches: Vec<String>,
+    /// Quadrilaterals split by local refinement ([`super::refine`]): sorted vertex key →
+    /// the four children. A cell face found here whose children are faces of finer cells
+    /// is joined to them (hanging nodes); empty for a mesh read from a file.
+    pub split_faces: std::collections::HashMap<[usize; 4], [[usize; 4]; 4]>,
 }
 
 impl RawMesh {
@@ -359,6 +363,7 @@ pub(crate) mod tests {
                 element_tag: 2,
             }],
             patches: vec!["wall".to_string()],
+            split_faces: Default::default(),
         };
         assert_eq!(mesh.count_cells(CellKind::Tet), 1);
         assert_eq!(mesh.count_cells(CellKind::Hex), 0);

@@ -180,6 +180,21 @@ impl GlobalTopology {
             }
         }
 
+        if !raw.split_faces.is_empty() {
+            join_hanging(
+                &raw.split_faces,
+                &index,
+                &mut face_offsets,
+                &mut face_nodes,
+                &mut owner,
+                &mut neighbour,
+                &mut patch,
+                &mut cell_offsets,
+                &mut cell_faces,
+            );
+        }
+        let n_faces = owner.len();
+
         let mut face_area = Vec::with_capacity(n_faces);
         let mut face_centre = Vec::with_capacity(n_faces);
         for f in 0..n_faces {
@@ -256,4 +271,96 @@ impl GlobalTopology {
             translations: Vec::new(),
         })
     }
+}
+
+/// Joins each unmatched face split by local refinement ([`RawMesh::split_faces`]) to the
+/// finer cells holding its four children: each child becomes an interior face (owner the
+/// fine cell, oriented out of it; neighbour the coarse cell), the coarse cell lists the
+/// four in place of its whole face, and the whole face is dropped (faces renumbered).
+#[allow(clippy::too_many_arguments)]
+fn join_hanging(
+    split: &HashMap<[usize; 4], [[usize; 4]; 4]>,
+    index: &HashMap<FaceKey, usize>,
+    face_offsets: &mut Vec<usize>,
+    face_nodes: &mut Vec<usize>,
+    owner: &mut Vec<usize>,
+    neighbour: &mut Vec<usize>,
+    patch: &mut Vec<usize>,
+    cell_offsets: &mut Vec<usize>,
+    cell_faces: &mut Vec<usize>,
+) {
+    let n_faces = owner.len();
+    let mut replaced: HashMap<usize, [usize; 4]> = HashMap::new();
+    for f in 0..n_faces {
+        if neighbour[f] != NONE || patch[f] != NONE {
+            continue;
+        }
+        let nodes = &face_nodes[face_offsets[f]..face_offsets[f + 1]];
+        let Ok(key) = face_key(nodes) else { continue };
+        let Some(kids) = split.get(&key) else {
+            continue;
+        };
+        let mut ids = [NONE; 4];
+        for (slot, k) in ids.iter_mut().zip(kids) {
+            let Ok(kk) = face_key(k) else { break };
+            match index.get(&kk) {
+                Some(&g) if neighbour[g] == NONE && patch[g] == NONE && owner[g] != owner[f] => {
+                    *slot = g
+                }
+                _ => break,
+            }
+        }
+        if ids.iter().all(|&g| g != NONE) {
+            for &g in &ids {
+                neighbour[g] = owner[f];
+            }
+            replaced.insert(f, ids);
+        }
+    }
+    if replaced.is_empty() {
+        return;
+    }
+    let mut new_id = vec![NONE; n_faces];
+    let mut next = 0;
+    for (f, id) in new_id.iter_mut().enumerate() {
+        if !replaced.contains_key(&f) {
+            *id = next;
+            next += 1;
+        }
+    }
+    let (mut offsets, mut nodes_out, mut own, mut nbr, mut pat) = (
+        vec![0],
+        Vec::with_capacity(face_nodes.len()),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+    );
+    for f in 0..n_faces {
+        if new_id[f] == NONE {
+            continue;
+        }
+        nodes_out.extend_from_slice(&face_nodes[face_offsets[f]..face_offsets[f + 1]]);
+        offsets.push(nodes_out.len());
+        own.push(owner[f]);
+        nbr.push(neighbour[f]);
+        pat.push(patch[f]);
+    }
+    let mut c_offsets = vec![0];
+    let mut c_faces = Vec::with_capacity(cell_faces.len() + 3 * replaced.len());
+    for c in 0..cell_offsets.len() - 1 {
+        for &f in &cell_faces[cell_offsets[c]..cell_offsets[c + 1]] {
+            match replaced.get(&f) {
+                Some(kids) => c_faces.extend(kids.iter().map(|&g| new_id[g])),
+                None => c_faces.push(new_id[f]),
+            }
+        }
+        c_offsets.push(c_faces.len());
+    }
+    *face_offsets = offsets;
+    *face_nodes = nodes_out;
+    *owner = own;
+    *neighbour = nbr;
+    *patch = pat;
+    *cell_offsets = c_offsets;
+    *cell_faces = c_faces;
 }

@@ -811,6 +811,7 @@ mod tests {
             cells: Vec::new(),
             boundary_faces: faces,
             patches: names(&PATCHES),
+            split_faces: Default::default(),
         }
     }
 
@@ -1067,6 +1068,7 @@ mod tests {
             cells: Vec::new(),
             boundary_faces: faces,
             patches: names(&["left", "right"]),
+            split_faces: Default::default(),
         };
         let w = wall(&floor, &["left", "right"]);
         assert_eq!(w.triangles(), 8 * 2 + 9 * 2);
