@@ -42,6 +42,32 @@ fn poiseuille_second_order_on_hexahedra() {
     assert!(finest < 1e-3, "Poiseuille error at N = 32: {finest}");
 }
 
+/// Goal: the flow solver keeps second order across hanging faces: the Poiseuille ladder
+/// with the middle of the channel split once (measured: orders 1.95 and 2.11; errors
+/// 9.97e-3 / 2.58e-3 / 5.99e-4, within 25 % of the unrefined ladder's 9.33e-3 /
+/// 2.23e-3 / 4.84e-4: the profile is quadratic, the refinement gains nothing here and
+/// the interfaces cost a little).
+#[test]
+fn poiseuille_second_order_across_refinement() {
+    let d = tmpdir("poiseuille-refined");
+    let out = meniscus(&[
+        "study",
+        "cases/channel/poiseuille_refined.toml",
+        "--out",
+        s(&d),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let st = json(&d.join("study.json"));
+    let p = st["observed_order"]["velocity_l2_error"].as_f64().unwrap();
+    assert!(p >= 1.8, "observed order {p}");
+    let finest = st["levels"][2]["metrics"]["velocity_l2_error"]
+        .as_f64()
+        .unwrap();
+    assert!(finest < 7e-4, "error at N = 32: {finest}");
+    let cells = st["levels"][0]["cells"].as_f64().unwrap();
+    assert!(cells > 128.0, "{cells} cells: nothing refined");
+}
+
 /// Goal: centreline velocities of the Re 100 cavity within 2% of the lid speed of
 /// Ghia et al. (1982, Tables I-II; shared/reference). Mesh: 32 x 32 slab, run to t = 20
 /// (steady). The same comparison at 128^2 and Re 400/1000 is `meniscus run
