@@ -529,7 +529,7 @@ fn run_flow(
      -> Result<(), SimError> {
         if let Some(w) = writer.as_mut() {
             let u = flow.u.values[..mesh.n_owned].to_vec();
-            let p = flow.p.values[..mesh.n_owned].to_vec();
+            let p = flow.pressure(&mesh);
             w.write(t, &[("p", &p)], &[("U", &u)])?;
         }
         Ok(())
@@ -751,7 +751,14 @@ fn compare_with_references(
         let data = crate::probe::read_columns(&dir.join(&c.file), &c.position, &c.value)
             .map_err(SimError::Input)?;
         let field = if c.field == "p" {
-            flow.p.clone()
+            let mut p = flow.p.clone();
+            for (c, v) in p.values.iter_mut().enumerate() {
+                *v += flow.hydrostatic(&mesh.cell_centre[c]);
+            }
+            for (k, v) in p.boundary.iter_mut().enumerate() {
+                *v += flow.hydrostatic(&mesh.face_centre[mesh.n_internal + k]);
+            }
+            p
         } else {
             flow.u.component(
                 c.component,

@@ -331,7 +331,9 @@ fn sum_over_ranks(mesh: &Mesh, acc: Vec<f64>, np: usize) -> (Vec<Vec3>, Vec<Vec3
     (force, torque)
 }
 
-/// Gauss-linear $\nabla p$ (the cell-wise form of [`fvc::grad_gauss`]) and the orthogonal
+/// Gauss-linear $\nabla p = \nabla p_{rgh} + \rho\mathbf g_{rgh}$ (the cell-wise form of
+/// [`fvc::grad_gauss`] on the solver's $p_{rgh}$, so a fluid at rest gives exactly $\rho\mathbf g$)
+/// and the orthogonal
 /// $\nabla^2\mathbf U = \frac1V\sum_f \frac{|\mathbf S_f|^2}{\mathbf d\cdot\mathbf S_f}
 /// (\mathbf U_N - \mathbf U_P)$ (boundary faces against the boundary values) of one
 /// owned cell.
@@ -353,7 +355,8 @@ fn cell_terms(mesh: &Mesh, flow: &Flow, c: usize) -> (Vec3, Vec3) {
         }
     }
     let v = mesh.cell_volume[c];
-    (g / v, l / v)
+    let rho_g = flow.settings.density * flow.gravity_in_pressure();
+    (g / v + rho_g, l / v)
 }
 
 #[cfg(test)]

@@ -219,7 +219,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
      -> Result<(), SimError> {
         if let Some(w) = fields.as_mut() {
             let u = flow.u.values[..mesh.n_owned].to_vec();
-            let p = flow.p.values[..mesh.n_owned].to_vec();
+            let p = flow.pressure(&mesh);
             let eps = vf.eps[..mesh.n_owned].to_vec();
             w.write(t, &[("p", &p), ("voidfraction", &eps)], &[("U", &u)])?;
         }

@@ -16,6 +16,15 @@
 //!    $\phi = \phi^* - \overline{(V/a_P)}_f (\nabla p)_f\cdot\mathbf S_f$ (conservative to
 //!    the pressure solver's tolerance) and $\mathbf u = \mathbf u^* - (V/a_P)\nabla p$.
 //!
+//! Gravity (constant density) is carried by the pressure: the solver's `p` is
+//! $p_{rgh} = p - \rho\mathbf g\cdot\mathbf x$ (OpenFOAM's `p_rgh`), so $\rho\mathbf g$ leaves the
+//! momentum equation and a liquid at rest is exactly at rest on any mesh (with $\rho\mathbf g$
+//! as a cell source and $\nabla p$ on faces, the two disagree on non-orthogonal faces:
+//! 5 mm/s of spurious flow at the hanging faces of a refined mesh in water). Initial and
+//! boundary pressures are given as $p$ and converted; [`Flow::pressure`] gives $p$ back
+//! (output, comparisons), and $\nabla p = \nabla p_{rgh} + \rho\mathbf g$ where a force needs it.
+//! Gravity along a periodic direction stays a body force ([`split_gravity`]).
+//!
 //! The face flux $\phi$ is the conserved quantity that convects everything (later the
 //! VoF fraction too); density, viscosity and the divergence source are per-cell/face
 //! arrays so that variable-property effects reuse this solver. Solvers: momentum
@@ -82,7 +91,8 @@ pub struct Flow {
     pub settings: FlowSettings,
     /// Velocity [m/s].
     pub u: VectorField,
-    /// Pressure [Pa].
+    /// Pressure less its hydrostatic part, $p - \rho\mathbf g\cdot\mathbf x$ [Pa] (the pressure
+    /// itself without gravity); [`Flow::pressure`] for $p$.
     pub p: ScalarField,
     /// Volumetric face flux $\mathbf u_f\cdot\mathbf S_f$ [m³/s] of every local face.
     pub phi: Vec<f64>,
@@ -122,6 +132,15 @@ pub struct Flow {
     p_fresh: bool,
     /// (rtol, atol) of the final pressure corrector, from the options.
     p_tolerances: (f64, f64),
+    /// $\sum_f |\mathbf S_f|$ over all faces of all ranks [m²] (scale of the pressure's
+    /// absolute tolerance).
+    face_area_sum: f64,
+    /// Gravity carried by the pressure, and gravity left as a body force (its part along
+    /// periodic directions, where no hydrostatic pressure can balance it).
+    g_rgh: Vec3,
+    g_body: Vec3,
+    /// The last step's velocity scale times `face_area_sum` [m³/s].
+    flux_scale: f64,
     /// The corrector running is the last of its outer iteration.
     p_final: bool,
     /// Linear upwind or a non-orthogonal mesh: the momentum sources need grad u.
@@ -159,11 +178,14 @@ impl Flow {
             }
         }
         let mut p = ScalarField::new("p", mesh, bcs.pressure.clone());
+        let (g_rgh, g_body) = split_gravity(mesh, Vec3::from(settings.gravity));
+        let hydrostatic = |x: &Vec3| settings.density * g_rgh.dot(x);
         for c in 0..mesh.n_local() {
-            p.values[c] = eval(&settings.initial_pressure, &mesh.cell_centre[c])?;
+            let x = &mesh.cell_centre[c];
+            p.values[c] = eval(&settings.initial_pressure, x)? - hydrostatic(x);
         }
         for (k, v) in bcs.fixed_pressure.iter().enumerate() {
-            p.boundary[k] = *v;
+            p.boundary[k] = *v - hydrostatic(&mesh.face_centre[mesh.n_internal + k]);
         }
         p.update_boundary(mesh);
         bcs.update_velocity(mesh, &u.values, &mut u.boundary);
@@ -204,6 +226,10 @@ impl Flow {
         p_ksp.set_operators(&p_asm.mat)?;
         p_ksp.set_from_options()?;
         p_ksp.set_initial_guess_nonzero(true)?;
+        // A fluid at rest has a right-hand side of rounding errors while the last
+        // pressure (the initial guess) need not solve it yet: no divergence test against
+        // the right-hand side.
+        p_ksp.set_divergence_tolerance(f64::MAX)?;
         let (p_rtol, p_atol, _, _) = p_ksp.tolerances()?;
         let non_orthogonal = geom.correction.iter().any(|t| t.norm_squared() > 0.0);
         let needs_velocity_gradient = settings.convection == ConvectionScheme::LinearUpwind
@@ -239,6 +265,15 @@ impl Flow {
             p_rebuild: true,
             p_fresh: true,
             p_tolerances: (p_rtol, p_atol),
+            flux_scale: 0.0,
+            g_rgh,
+            g_body,
+            face_area_sum: mesh.sum(
+                (0..mesh.n_faces())
+                    .filter(|&f| mesh.owner[f] < mesh.n_owned)
+                    .map(|f| mesh.face_area[f].norm())
+                    .sum(),
+            ),
             p_final: true,
             needs_velocity_gradient,
         };
@@ -336,28 +371,29 @@ impl Flow {
         })
     }
 
-    /// Boundary values of the pressure: as its conditions give, except that on patches
-    /// of fixed flux (walls, inlets) with gravity the value is extrapolated
-    /// hydrostatically, $p_b = p_P + \rho\mathbf g\cdot(\mathbf x_b - \mathbf x_P)$, so that
-    /// the cell-centred Gauss gradient of a fluid at rest is $\rho\mathbf g$ in wall cells
-    /// too (zero gradient there left $\rho g/2$ unbalanced in every wall cell: a spurious
-    /// flow, large in tall cells).
+    /// Boundary values of the pressure from its conditions (fixed values on outlets, zero
+    /// gradient elsewhere: with gravity in $p_{rgh}$ a fluid at rest has no gradient).
     pub fn update_pressure_boundary(&mut self, mesh: &Mesh) {
         self.p.update_boundary(mesh);
-        let g = Vec3::from(self.settings.gravity);
-        if g == Vec3::zeros() {
-            return;
-        }
-        for (i, patch) in mesh.patches.iter().enumerate() {
-            if !self.bcs.flux_fixed(i) {
-                continue;
-            }
-            for f in patch.faces() {
-                let c = mesh.owner[f];
-                let dx = mesh.face_centre[f] - mesh.cell_centre[c];
-                self.p.boundary[f - mesh.n_internal] = self.p.values[c] + self.rho * g.dot(&dx);
-            }
-        }
+    }
+
+    /// $\rho\mathbf g\cdot\mathbf x$, the hydrostatic part taken out of [`Flow::p`] (the part of
+    /// gravity along periodic directions stays a body force: [`split_gravity`]).
+    pub fn hydrostatic(&self, x: &Vec3) -> f64 {
+        self.rho * self.g_rgh.dot(x)
+    }
+
+    /// The part of gravity carried by the pressure ($p_{rgh}$), so that
+    /// $\nabla p = \nabla p_{rgh} + \rho\,\mathbf g_{rgh}$.
+    pub fn gravity_in_pressure(&self) -> Vec3 {
+        self.g_rgh
+    }
+
+    /// The pressure $p = p_{rgh} + \rho\mathbf g\cdot\mathbf x$ of the owned cells [Pa].
+    pub fn pressure(&self, mesh: &Mesh) -> Vec<f64> {
+        (0..mesh.n_owned)
+            .map(|c| self.p.values[c] + self.hydrostatic(&mesh.cell_centre[c]))
+            .collect()
     }
 
     /// Advances by `dt` (collective).
@@ -468,14 +504,29 @@ impl Flow {
                 self.p_asm.assemble(mesh, &pm)?;
                 pm
             };
+            // Absolute floor of the pressure residual [m³/s]: 1e-14 of the flux that a
+            // velocity scale (the largest |u|, or what gravity gives in a step) carries
+            // through all the faces. A fluid at rest (gravity in p_rgh) leaves a
+            // right-hand side of rounding errors that no relative tolerance can reduce.
+            let p_atol = {
+                let u_max = mesh.max(
+                    self.u.values[..mesh.n_owned]
+                        .iter()
+                        .map(|u| u.norm())
+                        .fold(0.0, f64::max),
+                );
+                let u_ref = u_max.max(Vec3::from(self.settings.gravity).norm() * dt);
+                self.flux_scale = u_ref * self.face_area_sum;
+                self.p_tolerances.1.max(1e-14 * self.flux_scale)
+            };
             for corr in 0..self.settings.correctors {
                 let _t = timers.scope("pressure corrector");
                 self.p_final = corr + 1 == self.settings.correctors;
-                if let Some(rel) = self.settings.pressure_relative_tolerance {
-                    let last = corr + 1 == self.settings.correctors;
-                    let rtol = if last { self.p_tolerances.0 } else { rel };
-                    self.p_ksp.set_tolerances(rtol, self.p_tolerances.1)?;
-                }
+                let rtol = match self.settings.pressure_relative_tolerance {
+                    Some(rel) if !self.p_final => rel,
+                    _ => self.p_tolerances.0,
+                };
+                self.p_ksp.set_tolerances(rtol, p_atol)?;
                 self.correct(
                     mesh,
                     dt,
@@ -544,7 +595,7 @@ impl Flow {
                 .map(|c| {
                     let v = mesh.cell_volume[c];
                     self.rho * v / dt * (a1 * self.u_old[c][k] + a2 * old2[c][k])
-                        + self.rho * self.settings.gravity[k] * v
+                        + self.rho * self.g_body[k] * v
                 })
                 .collect();
         }
@@ -722,13 +773,24 @@ impl Flow {
             self.b.copy_from_local(&rhs)?;
             self.x.copy_from_local(&self.p.values[..mesh.n_owned])?;
             let t0 = std::time::Instant::now();
-            let stats = self
+            // BoomerAMG can turn indefinite in round-off (a fluid at rest leaves a
+            // right-hand side of rounding errors): smoothed aggregation takes over.
+            let (stats, failed) = self
                 .p_ksp
-                .solve(&self.b, &mut self.x)
+                .solve_or_switch_pc(&self.b, &mut self.x, "gamg")
                 .map_err(|e| SimError::Solver {
                     stage: format!("step {}: pressure", self.steps + 1),
                     source: e,
                 })?;
+            if let Some(failed) = failed {
+                crate::log0!(
+                    mesh.rank(),
+                    "meniscus: step {}: pressure: {failed}; switched to gamg for the rest of \
+                     the run (choose with -p_pc_type)",
+                    self.steps + 1
+                );
+                self.p_fresh = true;
+            }
             let el = t0.elapsed();
             report.p_solve_s += el.as_secs_f64();
             report.p_iterations += stats.iterations;
@@ -790,7 +852,10 @@ impl Flow {
             .filter(|&f| mesh.owner[f] < mesh.n_owned)
             .map(|f| self.phi[f].abs())
             .sum();
-        let (num, den) = (mesh.sum(num), mesh.sum(den));
+        // Against at least the flux of the last step's velocity scale (the largest
+        // |u|, or what gravity gives in a step) through every face times 1e-3: in a fluid
+        // at rest both sums are rounding errors and their ratio means nothing.
+        let (num, den) = (mesh.sum(num), mesh.sum(den).max(1e-3 * self.flux_scale));
         if den > 0.0 {
             num / den
         } else {
@@ -846,15 +911,33 @@ pub fn face_flux(mesh: &Mesh, u: &VectorField) -> Vec<f64> {
         .collect()
 }
 
+/// Splits gravity into the part carried by $p_{rgh}$ and the part along the periodic
+/// translations (Gram–Schmidt over `mesh.periodic_pairs`), which stays a body force: a
+/// periodic pressure has no mean gradient, so gravity there drives the flow (Zick &
+/// Homsy's array). Without periodic pairs all of it goes into the pressure.
+pub fn split_gravity(mesh: &Mesh, g: Vec3) -> (Vec3, Vec3) {
+    let mut basis: Vec<Vec3> = Vec::new();
+    for t in mesh.periodic_pairs.iter().map(|p| p.translation) {
+        let mut e = t;
+        for b in &basis {
+            e -= e.dot(b) * b;
+        }
+        if e.norm() > 1e-12 * t.norm() {
+            basis.push(e.normalize());
+        }
+    }
+    let along: Vec3 = basis.iter().map(|e| g.dot(e) * e).sum();
+    (g - along, along)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::linalg::session::test_session;
 
     /// A liquid at rest under gravity in a closed box, started from zero pressure, stays
-    /// at rest: the pressure becomes hydrostatic and the wall cells' Gauss gradient
-    /// balances ρg (with zero-gradient wall values it left ρg/2, i.e. a spurious
-    /// velocity of ~Δt g/2 in every wall cell).
+    /// at rest: p_rgh becomes uniform (before p_rgh, zero-gradient wall values of p left
+    /// ρg/2 unbalanced in every wall cell, a spurious velocity of ~Δt g/2).
     #[test]
     fn liquid_at_rest_under_gravity_stays_at_rest() {
         let s = test_session();

@@ -113,6 +113,19 @@ impl Ksp {
         ))
     }
 
+    /// Divergence tolerance (`KSPSetTolerances`, other tolerances kept): the solve stops
+    /// as diverged when the residual exceeds `dtol` times the right-hand side's norm.
+    pub fn set_divergence_tolerance(&mut self, dtol: f64) -> Result<(), LinalgError> {
+        let keep = f64::from(ffi::PETSC_DEFAULT);
+        petsc_call!(ffi::KSPSetTolerances(
+            self.raw,
+            keep,
+            keep,
+            dtol,
+            ffi::PETSC_DEFAULT
+        ))
+    }
+
     /// Maximum number of iterations (`KSPSetTolerances`, other tolerances kept).
     pub fn set_max_iterations(&mut self, max_it: i32) -> Result<(), LinalgError> {
         let keep = f64::from(ffi::PETSC_DEFAULT);
