@@ -751,14 +751,7 @@ fn compare_with_references(
         let data = crate::probe::read_columns(&dir.join(&c.file), &c.position, &c.value)
             .map_err(SimError::Input)?;
         let field = if c.field == "p" {
-            let mut p = flow.p.clone();
-            for (c, v) in p.values.iter_mut().enumerate() {
-                *v += flow.hydrostatic(&mesh.cell_centre[c]);
-            }
-            for (k, v) in p.boundary.iter_mut().enumerate() {
-                *v += flow.hydrostatic(&mesh.face_centre[mesh.n_internal + k]);
-            }
-            p
+            flow.pressure_field(mesh)
         } else {
             flow.u.component(
                 c.component,

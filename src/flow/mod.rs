@@ -391,9 +391,21 @@ impl Flow {
 
     /// The pressure $p = p_{rgh} + \rho\mathbf g\cdot\mathbf x$ of the owned cells [Pa].
     pub fn pressure(&self, mesh: &Mesh) -> Vec<f64> {
-        (0..mesh.n_owned)
-            .map(|c| self.p.values[c] + self.hydrostatic(&mesh.cell_centre[c]))
-            .collect()
+        let mut p = self.pressure_field(mesh).values;
+        p.truncate(mesh.n_owned);
+        p
+    }
+
+    /// The pressure $p$ as a field: local cells and boundary faces [Pa].
+    pub fn pressure_field(&self, mesh: &Mesh) -> ScalarField {
+        let mut p = self.p.clone();
+        for (c, v) in p.values.iter_mut().enumerate() {
+            *v += self.hydrostatic(&mesh.cell_centre[c]);
+        }
+        for (k, v) in p.boundary.iter_mut().enumerate() {
+            *v += self.hydrostatic(&mesh.face_centre[mesh.n_internal + k]);
+        }
+        p
     }
 
     /// Advances by `dt` (collective).
@@ -940,17 +952,38 @@ mod tests {
     /// ρg/2 unbalanced in every wall cell, a spurious velocity of ~Δt g/2).
     #[test]
     fn liquid_at_rest_under_gravity_stays_at_rest() {
+        rest_case("", "meniscus-rest");
+    }
+
+    /// The same on a mesh with hanging faces (the central box split once, up to 25 deg
+    /// non-orthogonal): with ρg as a cell source this moved at ~5 mm/s; with p_rgh it
+    /// must stay at rest to the same bound.
+    #[test]
+    fn liquid_at_rest_on_a_refined_mesh_stays_at_rest() {
+        rest_case(
+            "[[mesh.refine]]\nmin = [0.25, 0.25, 0.25]\nmax = [0.75, 0.75, 0.75]\nlevel = 1\n",
+            "meniscus-rest-refined",
+        );
+    }
+
+    fn rest_case(refine: &str, tag: &str) {
         let s = test_session();
-        let dir = std::env::temp_dir().join(format!("meniscus-rest-{}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!("{tag}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
         let text = format!(
-            "[mesh]\nfile = \"{}\"\nparameters = {{ N = 8 }}\n[flow]\ndensity = 1000.0\nviscosity = 1e-3\ngravity = [0.0, 0.0, -9.81]\n[time]\nend_time = 0.05\ndt = 0.01\n[boundary.\"*\"]\ntype = \"wall\"\n",
+            "[mesh]\nfile = \"{}\"\nparameters = {{ N = 8 }}\n{refine}[flow]\ndensity = 1000.0\nviscosity = 1e-3\ngravity = [0.0, 0.0, -9.81]\n[time]\nend_time = 0.05\ndt = 0.01\n[boundary.\"*\"]\ntype = \"wall\"\n",
             root.join("meshes/hex_box.geo").display()
         );
         let case = crate::case::Case::from_str(&dir.join("case.toml"), &text).unwrap();
         let mesh = crate::simulation::load_mesh(&case, s.world()).unwrap();
         let mut flow = Flow::new(&mesh, &case).unwrap();
+        assert_eq!(
+            mesh.n_global > 512,
+            !refine.is_empty(),
+            "{} cells",
+            mesh.n_global
+        );
         let mut timers = Timers::default();
         for _ in 0..5 {
             flow.step(&mesh, 0.01, &mut timers).unwrap();

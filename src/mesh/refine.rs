@@ -374,8 +374,11 @@ mod tests {
         }
     }
 
-    fn faces_of(topo: &GlobalTopology, c: usize) -> usize {
-        topo.cell_offsets[c + 1] - topo.cell_offsets[c]
+    /// Cells with `n` faces.
+    fn with_faces(topo: &GlobalTopology, n: usize) -> usize {
+        (0..topo.n_cells())
+            .filter(|&c| topo.cell_offsets[c + 1] - topo.cell_offsets[c] == n)
+            .count()
     }
 
     #[test]
@@ -393,14 +396,8 @@ mod tests {
         let topo = GlobalTopology::build(&fine).expect("topology");
         check(&topo);
         // Three coarse neighbours hold 4 faces in place of one.
-        let nine = (0..topo.n_cells())
-            .filter(|&c| faces_of(&topo, c) == 9)
-            .count();
-        assert_eq!(nine, 3);
-        let six = (0..topo.n_cells())
-            .filter(|&c| faces_of(&topo, c) == 6)
-            .count();
-        assert_eq!(six, 71 - 3);
+        assert_eq!(with_faces(&topo, 9), 3);
+        assert_eq!(with_faces(&topo, 6), 71 - 3);
         // Each hanging face points from the fine cell into the coarse one.
         let hanging = (0..topo.n_faces())
             .filter(|&f| {
@@ -458,7 +455,7 @@ mod tests {
         assert_eq!(fine.boundary_faces.len(), 6 * 16 * 16);
         let topo = GlobalTopology::build(&fine).expect("topology");
         check(&topo);
-        assert!((0..topo.n_cells()).all(|c| faces_of(&topo, c) == 6));
+        assert_eq!(with_faces(&topo, 6), topo.n_cells());
     }
 
     #[test]
