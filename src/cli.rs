@@ -89,6 +89,11 @@ pub enum Command {
         /// rows of the others are left out.
         #[arg(long, value_delimiter = ',')]
         only: Vec<String>,
+        /// drag, ten-cate, dkt: run each case's octree-refined variant
+        /// (`<case>_refined.toml`, e.g. cases/drag/case5_refined.toml) instead of the
+        /// graded mesh; `--param h=...` then sets its base cell size.
+        #[arg(long)]
+        refined: bool,
         /// The cases folder (default: ./cases, else the source tree's).
         #[arg(long)]
         cases: Option<PathBuf>,

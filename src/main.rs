@@ -168,6 +168,7 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
             reuse,
             params,
             only,
+            refined,
             cases,
             ..
         } => {
@@ -190,6 +191,7 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
                     reuse: *reuse,
                     params: params.clone(),
                     only: only.clone(),
+                    refined: *refined,
                 };
                 let v = meniscus::coupling::validation::run(name, &dir, &cases, &opts, world)
                     .map_err(SimError::Input)?;
@@ -204,6 +206,11 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
             if !only.is_empty() {
                 return Err(SimError::Input(format!(
                     "validate {name}: --only applies to drag and ten-cate"
+                )));
+            }
+            if *refined {
+                return Err(SimError::Input(format!(
+                    "validate {name}: --refined applies to drag, ten-cate and dkt"
                 )));
             }
             if !params.is_empty() {

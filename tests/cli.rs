@@ -473,3 +473,36 @@ fn validate_only_picks_known_runs() {
     assert!(stderr(&meniscus(&["validate", "drag", "--only", "x"])).contains("case5-wide"));
     assert!(stderr(&meniscus(&["validate", "ten-cate", "--only", "x"])).contains("e1-lubrication"));
 }
+
+/// `--refined` runs each case's `<case>_refined.toml`: a set without them is refused
+/// before anything is run or written, naming the missing file; it has no quick variant
+/// and no meaning outside drag, ten-cate and dkt.
+#[test]
+fn validate_refined_needs_the_refined_case_files() {
+    let d = tmpdir("validate-refined");
+    for (args, expect) in [
+        (
+            &["ten-cate", "--refined"][..],
+            "ten-cate/e1_refined.toml: no refined variant",
+        ),
+        (
+            &["ten-cate", "--refined", "--only", "e4"][..],
+            "ten-cate/e4_refined.toml: no refined variant",
+        ),
+        (&["drag", "--refined", "--quick"][..], "not --quick"),
+        (&["zick-homsy", "--refined"][..], "not zick-homsy"),
+        (
+            &["restitution", "--refined"][..],
+            "--refined applies to drag, ten-cate and dkt",
+        ),
+    ] {
+        let o = d.join(args[0]);
+        let mut a = vec!["validate"];
+        a.extend_from_slice(args);
+        a.extend_from_slice(&["--out", s(&o)]);
+        let out = meniscus(&a);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(stderr(&out).contains(expect), "{args:?}: {}", stderr(&out));
+        assert!(!o.exists(), "{args:?}");
+    }
+}

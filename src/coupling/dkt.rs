@@ -191,7 +191,7 @@ pub(crate) fn dkt(
         &[("rho1500", true), ("rho1140", false)]
     };
     for &(file, against_reference) in runs {
-        let path = cases.join(format!("dkt/{file}.toml"));
+        let path = opts.case_file(cases, &format!("dkt/{file}"))?;
         let mut case = Case::load(&path).map_err(|e| e.to_string())?;
         if quick {
             let mut p = case.mesh_parameters.clone();

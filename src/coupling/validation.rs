@@ -15,7 +15,7 @@
 //!   with the lubrication correction;
 //! - `dkt`: drafting, kissing and tumbling of two spheres ([`super::dkt`]).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use mpi::topology::SimpleCommunicator;
@@ -44,9 +44,29 @@ pub struct Options {
     /// drag and ten-cate: the runs to make (folder names: [`DRAG_RUNS`],
     /// [`TEN_CATE_RUNS`]); empty: all.
     pub only: Vec<String>,
+    /// drag, ten-cate, dkt: run the octree-refined variant of every case
+    /// (`<case>_refined.toml` beside it) instead of the graded mesh.
+    pub refined: bool,
 }
 
 impl Options {
+    /// The case file `<stem>.toml` under `cases` (`<stem>_refined.toml` with
+    /// `refined`; an error naming it when it is missing).
+    pub(crate) fn case_file(&self, cases: &Path, stem: &str) -> Result<PathBuf, String> {
+        if !self.refined {
+            return Ok(cases.join(format!("{stem}.toml")));
+        }
+        let p = cases.join(format!("{stem}_refined.toml"));
+        if p.is_file() {
+            Ok(p)
+        } else {
+            Err(format!(
+                "{}: no refined variant of {stem} (--refined)",
+                p.display()
+            ))
+        }
+    }
+
     /// `case` with the parameter overrides.
     fn mesh(&self, case: &Case) -> Case {
         if self.params.is_empty() {
@@ -71,6 +91,11 @@ pub fn run(
     if name == "zick-homsy" && !opts.params.is_empty() {
         return Err("zick-homsy runs its own ladder of cells per diameter: no --param".into());
     }
+    if opts.refined && (opts.quick || name == "zick-homsy") {
+        return Err(format!(
+            "validate {name}: --refined applies to the full drag, ten-cate and dkt sets (not --quick, not zick-homsy)"
+        ));
+    }
     if !opts.only.is_empty() {
         let known: &[&str] = match name {
             "drag" => &DRAG_RUNS,
@@ -86,6 +111,33 @@ pub fn run(
                 "validate {name} --only: unknown run `{bad}` (known: {})",
                 known.join(", ")
             ));
+        }
+    }
+    if opts.refined {
+        // Every refined case file of the set, before anything is run or written:
+        // (run name for --only, case file stem).
+        let runs: Vec<(String, String)> = match name {
+            "drag" => (1..=7)
+                .map(|k| (format!("case{k}"), format!("drag/case{k}")))
+                .collect(),
+            "ten-cate" => TEN_CATE
+                .iter()
+                .map(|r| (r.1.to_string(), format!("ten-cate/{}", r.1)))
+                .collect(),
+            _ => ["rho1500", "rho1140"]
+                .iter()
+                .map(|f| (f.to_string(), format!("dkt/{f}")))
+                .collect(),
+        };
+        let wanted = |run: &str| {
+            opts.only.is_empty()
+                || opts
+                    .only
+                    .iter()
+                    .any(|o| o == run || o == &format!("{run}-lubrication"))
+        };
+        for (_, stem) in runs.iter().filter(|r| wanted(&r.0)) {
+            opts.case_file(cases, stem)?;
         }
     }
     let rank = comm.rank();
@@ -524,7 +576,7 @@ fn ten_cate(
     let mut gap_rms_e1 = None;
     for &k in which {
         let (name, file, tag) = TEN_CATE[k];
-        let path = cases.join(format!("ten-cate/{file}.toml"));
+        let path = opts.case_file(cases, &format!("ten-cate/{file}"))?;
         let mut case = Case::load(&path).map_err(|e| e.to_string())?;
         let d = 0.015;
         if quick {
@@ -736,7 +788,7 @@ fn drag(
     let mut terminal = std::collections::BTreeMap::new();
     for k in which {
         let (mu, u_paper) = DRAG_CASES[k];
-        let path = cases.join(format!("drag/case{}.toml", k + 1));
+        let path = opts.case_file(cases, &format!("drag/case{}", k + 1))?;
         let mut case = Case::load(&path).map_err(|e| e.to_string())?;
         if quick {
             // 5 cells per diameter, to where the Stokes case has settled.
@@ -848,14 +900,19 @@ fn drag(
     // wide, the same cells around the sphere. The ratio to the 20 mm box is the box's
     // wall factor as the solver sees it, set against the correlation the rows above
     // correct with.
-    let wide: &[usize] = if quick { &[] } else { &[3, 4] };
+    // (No refined variant of the 60 mm box: with --refined only when named.)
+    let wide: &[usize] = if quick || (opts.refined && opts.only.is_empty()) {
+        &[]
+    } else {
+        &[3, 4]
+    };
     for &k in wide {
         if !wanted(&format!("case{}-wide", k + 1)) {
             continue;
         }
         let (mu, _) = DRAG_CASES[k];
         let wide_width = 0.06;
-        let path = cases.join(format!("drag/case{}_wide.toml", k + 1));
+        let path = opts.case_file(cases, &format!("drag/case{}_wide", k + 1))?;
         let case = Case::load(&path).map_err(|e| e.to_string())?;
         let dir = out.join(format!("case{}-wide", k + 1));
         let (wall, cells) = cached_run(&case, &dir, opts, comm)?;
