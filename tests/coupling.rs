@@ -119,6 +119,24 @@ fn coupling_case_checks() {
         "[coupling]\n[coupling.reference]\nterminal_settling_velocity = -0.1",
         "coupling.reference.terminal_settling_velocity",
     );
+    // A reference curve must exist and parse; a gap needs a wall plane to be measured from.
+    rejected(
+        "",
+        true,
+        "[coupling]\n[coupling.reference]\nvelocity_curve = \"nowhere.csv\"",
+        "coupling.reference.velocity_curve",
+    );
+    rejected(
+        "",
+        true,
+        &format!(
+            "[coupling]\n[coupling.reference]\ngap_curve = \"{}\"",
+            root()
+                .join("../shared/reference/tencate2002_Re11_6_gap.csv")
+                .display()
+        ),
+        "[[particles.wall]] plane",
+    );
     // The retraction is a fraction of a cell.
     rejected(
         "",

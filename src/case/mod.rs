@@ -423,7 +423,7 @@ pub struct CouplingSection {
 }
 
 /// `[coupling.reference]`.
-#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CouplingReference {
     /// Peak settling speed of particle 0 along gravity [m/s]: the run reports
@@ -432,6 +432,15 @@ pub struct CouplingReference {
     /// Terminal settling speed of particle 0 along gravity [m/s], compared with its speed
     /// at the end of the run: `terminal_settling_velocity_error`, relative.
     pub terminal_settling_velocity: Option<f64>,
+    /// A measured vertical velocity of particle 0 against time (CSV relative to the case
+    /// file: `#` comments, one header line, then t [s], u_z [m/s]): the run reports
+    /// `velocity_curve_error`, the RMS of computed − measured at the measured times
+    /// inside the run over the largest measured |u_z|.
+    pub velocity_curve: Option<PathBuf>,
+    /// A measured gap between particle 0 and the first `[[particles.wall]]` plane, in
+    /// particle diameters, against time (CSV as `velocity_curve`): `gap_curve_error`,
+    /// the RMS deviation in diameters.
+    pub gap_curve: Option<PathBuf>,
 }
 
 /// `[coupling.lubrication]`.
@@ -855,7 +864,7 @@ impl Case {
                     }
                 }
             }
-            let speeds = c.reference.map_or([None, None], |r| {
+            let speeds = c.reference.as_ref().map_or([None, None], |r| {
                 [r.peak_settling_velocity, r.terminal_settling_velocity]
             });
             for (u, key) in speeds.into_iter().zip([
@@ -864,6 +873,36 @@ impl Case {
             ]) {
                 if let Some(u) = u.filter(|u| !(*u > 0.0 && u.is_finite())) {
                     return Err(invalid(0..0, key, format!("must be a speed > 0 (got {u})")));
+                }
+            }
+            let curves = c.reference.as_ref().map_or([None, None], |r| {
+                [r.velocity_curve.as_ref(), r.gap_curve.as_ref()]
+            });
+            for (f, key) in curves.into_iter().zip([
+                "coupling.reference.velocity_curve",
+                "coupling.reference.gap_curve",
+            ]) {
+                let Some(f) = f else { continue };
+                if key.ends_with("gap_curve")
+                    && crate::coupling::run::gap_geometry(&parsed).is_none()
+                {
+                    return Err(invalid(
+                        0..0,
+                        key,
+                        "needs particle 0 from a `list` insertion and a [[particles.wall]] plane to measure the gap from".into(),
+                    ));
+                }
+                let path = dir.join(f);
+                match crate::coupling::validation::reference_curve(&path) {
+                    Ok(c) if !c.is_empty() => {}
+                    Ok(_) => {
+                        return Err(invalid(
+                            0..0,
+                            key,
+                            format!("{}: no samples", path.display()),
+                        ))
+                    }
+                    Err(m) => return Err(invalid(0..0, key, m)),
                 }
             }
             if !(c.virtual_mass >= 0.0 && c.virtual_mass.is_finite()) {

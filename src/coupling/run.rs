@@ -14,6 +14,7 @@
 //! force is summed over the ranks, so every rank advances the same particles.
 
 use std::collections::BTreeMap;
+use std::path::Path;
 use std::time::Instant;
 
 use mpi::topology::{Communicator, SimpleCommunicator};
@@ -464,7 +465,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         peak_settling,
     );
     metrics.insert("particle0_settling_velocity".to_string(), last_settling);
-    reference_metrics(case, &mut metrics);
+    reference_metrics(case, &out, &mut metrics);
     // Volume-averaged (superficial) velocity of the whole domain, particles included.
     let (mut mom, mut vol) = (Vec3::zeros(), 0.0);
     for c in 0..mesh.n_owned {
@@ -505,8 +506,13 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
 /// now is the one compared with. The speed at the end of the run is
 /// `particle0_settling_velocity` (older summaries: particle 0's velocity along the
 /// flow's gravity).
-pub fn reference_metrics(case: &Case, metrics: &mut BTreeMap<String, f64>) {
-    let Some(reference) = case.file.coupling.as_ref().and_then(|c| c.reference) else {
+pub fn reference_metrics(case: &Case, dir: &Path, metrics: &mut BTreeMap<String, f64>) {
+    let Some(reference) = case
+        .file
+        .coupling
+        .as_ref()
+        .and_then(|c| c.reference.as_ref())
+    else {
         return;
     };
     if let (Some(u), Some(&peak)) = (
@@ -532,6 +538,59 @@ pub fn reference_metrics(case: &Case, metrics: &mut BTreeMap<String, f64>) {
             (last - u).abs() / u,
         );
     }
+    // The measured curves, against particle 0's track in the run's particles.csv (where
+    // it was written: rank 0's folder).
+    let base = case.path.parent().unwrap_or(Path::new("."));
+    let csv = dir.join("particles.csv");
+    let wanted = reference.velocity_curve.is_some() || reference.gap_curve.is_some();
+    let Some(track) = wanted
+        .then(|| super::validation::tracks(&csv).ok())
+        .flatten()
+        .and_then(|t| t.into_iter().next())
+    else {
+        return;
+    };
+    if let Some(file) = &reference.velocity_curve {
+        if let Ok(measured) = super::validation::reference_curve(&base.join(file)) {
+            let v: Vec<(f64, f64)> = track.iter().map(|s| (s.t, s.v[2])).collect();
+            let (rms, n) = super::validation::rms_deviation(&v, &measured);
+            let scale = measured.iter().map(|m| m.1.abs()).fold(0.0, f64::max);
+            if n > 0 && scale > 0.0 {
+                metrics.insert("velocity_curve_error".to_string(), rms / scale);
+            }
+        }
+    }
+    if let (Some(file), Some((r, p, n))) = (&reference.gap_curve, gap_geometry(&case.file)) {
+        if let Ok(measured) = super::validation::reference_curve(&base.join(file)) {
+            let g: Vec<(f64, f64)> = track
+                .iter()
+                .map(|s| (s.t, ((Vec3::from(s.x) - p).dot(&n) - r) / (2.0 * r)))
+                .collect();
+            let (rms, n) = super::validation::rms_deviation(&g, &measured);
+            if n > 0 {
+                metrics.insert("gap_curve_error".to_string(), rms);
+            }
+        }
+    }
+}
+
+/// What `[coupling.reference] gap_curve` measures: particle 0's radius (the first
+/// `list` insertion's) and the first `[[particles.wall]]` plane (a point, the unit
+/// normal); `None` when the case has either not.
+pub(crate) fn gap_geometry(file: &crate::case::CaseFile) -> Option<(f64, Vec3, Vec3)> {
+    let particles = file.particles.as_ref()?;
+    let first = particles
+        .insert
+        .iter()
+        .map(|i| i.get_ref())
+        .find(|i| i.kind == crate::particles::config::InsertKind::List)?;
+    let r = first.radius?;
+    let plane = particles
+        .wall
+        .iter()
+        .find_map(|w| w.get_ref().plane.as_ref())?;
+    let n = Vec3::from(plane.normal).try_normalize(0.0)?;
+    Some((r, Vec3::from(plane.point), n))
 }
 
 /// Mean edge $V^{1/3}$ of the cells whose centres lie inside the particles at the start:
@@ -570,5 +629,68 @@ fn cell_size_around(
         sum[0] / sum[1]
     } else {
         smallest
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Goal: the curve metrics measure a track against the measured curves: ten Cate E3's
+    /// velocity curve plus 1 mm/s gives 0.001 / (largest measured speed), its gap curve
+    /// shifted by 0.1 d gives 0.1 d; the track written as the sphere's centre above the
+    /// bottom plane (gap × d + r).
+    #[test]
+    fn curve_references_measure_the_track() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let case = Case::load(&root.join("cases/ten-cate/e3_refined.toml")).unwrap();
+        let reference = case
+            .file
+            .coupling
+            .as_ref()
+            .unwrap()
+            .reference
+            .clone()
+            .unwrap();
+        let base = root.join("cases/ten-cate");
+        let v = super::super::validation::reference_curve(
+            &base.join(reference.velocity_curve.as_ref().unwrap()),
+        )
+        .unwrap();
+        let g = super::super::validation::reference_curve(
+            &base.join(reference.gap_curve.as_ref().unwrap()),
+        )
+        .unwrap();
+        let (r, d) = (0.0075, 0.015);
+        let (t0, t1) = (0.0, 1.5);
+        let mut csv = String::from("time,id,x,y,z,vx,vy,vz,wx,wy,wz,fx,fy,fz\n");
+        for i in 0..=300 {
+            let t = t0 + (t1 - t0) * i as f64 / 300.0;
+            let (Some(vz), Some(gap)) = (
+                super::super::validation::interpolate(&v, t),
+                super::super::validation::interpolate(&g, t),
+            ) else {
+                continue;
+            };
+            let z = (gap + 0.1) * d + r;
+            csv += &format!("{t},0,0.05,0.05,{z},0,0,{},0,0,0,0,0,0\n", vz + 0.001);
+        }
+        let dir = std::env::temp_dir().join(format!("meniscus-curves-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("particles.csv"), csv).unwrap();
+        let mut m = BTreeMap::new();
+        reference_metrics(&case, &dir, &mut m);
+        let umax = v.iter().map(|s| s.1.abs()).fold(0.0, f64::max);
+        // The track is linear between its 5 ms samples; the measured curve is not.
+        let ev = m["velocity_curve_error"];
+        assert!((ev - 0.001 / umax).abs() < 0.1 * 0.001 / umax, "{ev}");
+        let eg = m["gap_curve_error"];
+        assert!((eg - 0.1).abs() < 0.01, "{eg}");
+        // No track: no curve metrics.
+        std::fs::remove_file(dir.join("particles.csv")).unwrap();
+        let mut m = BTreeMap::new();
+        reference_metrics(&case, &dir, &mut m);
+        assert!(!m.contains_key("velocity_curve_error"));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

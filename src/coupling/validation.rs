@@ -454,7 +454,7 @@ pub(crate) fn tracks(csv: &Path) -> Result<Vec<Vec<Sample>>, String> {
 }
 
 /// A two-column reference curve (comment lines `#`, one header line).
-fn reference_curve(path: &Path) -> Result<Vec<(f64, f64)>, String> {
+pub(crate) fn reference_curve(path: &Path) -> Result<Vec<(f64, f64)>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     text.lines()
         .filter(|l| !l.starts_with('#') && !l.trim().is_empty())

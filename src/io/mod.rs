@@ -100,7 +100,7 @@ impl Summary {
         if expected.is_none() || name(Path::new(&summary.mesh)) != expected {
             return Ok(None);
         }
-        crate::coupling::run::reference_metrics(case, &mut summary.metrics);
+        crate::coupling::run::reference_metrics(case, dir, &mut summary.metrics);
         Ok(Some(summary))
     }
 }
@@ -149,7 +149,7 @@ mod tests {
             .file
             .coupling
             .as_ref()
-            .and_then(|c| c.reference)
+            .and_then(|c| c.reference.as_ref())
             .and_then(|r| r.terminal_settling_velocity)
             .unwrap();
         let dir = std::env::temp_dir().join(format!("meniscus-reference-{}", std::process::id()));
