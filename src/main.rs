@@ -205,7 +205,7 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
             }
             if !only.is_empty() {
                 return Err(SimError::Input(format!(
-                    "validate {name}: --only applies to drag and ten-cate"
+                    "validate {name}: --only applies to drag, ten-cate and dkt"
                 )));
             }
             if *refined {

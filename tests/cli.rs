@@ -457,11 +457,11 @@ fn validate_only_picks_known_runs() {
     for (name, only, expect) in [
         ("drag", "case5,case9", "unknown run `case9`"),
         ("ten-cate", "e1,case5", "unknown run `case5`"),
-        ("dkt", "case1", "--only applies to drag and ten-cate"),
+        ("dkt", "case1", "unknown run `case1`"),
         (
             "restitution",
             "case1",
-            "--only applies to drag and ten-cate",
+            "--only applies to drag, ten-cate and dkt",
         ),
     ] {
         let o = d.join(name);
@@ -472,6 +472,7 @@ fn validate_only_picks_known_runs() {
     }
     assert!(stderr(&meniscus(&["validate", "drag", "--only", "x"])).contains("case5-wide"));
     assert!(stderr(&meniscus(&["validate", "ten-cate", "--only", "x"])).contains("e1-lubrication"));
+    assert!(stderr(&meniscus(&["validate", "dkt", "--only", "x"])).contains("rho1140"));
 }
 
 /// `--refined` runs each case's `<case>_refined.toml`: a set without them is refused
@@ -480,6 +481,13 @@ fn validate_only_picks_known_runs() {
 #[test]
 fn validate_refined_needs_the_refined_case_files() {
     let d = tmpdir("validate-refined");
+    // A cases folder with the graded ten Cate cases only.
+    let cases = d.join("cases");
+    std::fs::create_dir_all(cases.join("ten-cate")).unwrap();
+    for k in 1..=4 {
+        let f = format!("ten-cate/e{k}.toml");
+        std::fs::copy(root().join("cases").join(&f), cases.join(&f)).unwrap();
+    }
     for (args, expect) in [
         (
             &["ten-cate", "--refined"][..],
@@ -499,7 +507,7 @@ fn validate_refined_needs_the_refined_case_files() {
         let o = d.join(args[0]);
         let mut a = vec!["validate"];
         a.extend_from_slice(args);
-        a.extend_from_slice(&["--out", s(&o)]);
+        a.extend_from_slice(&["--out", s(&o), "--cases", s(&cases)]);
         let out = meniscus(&a);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         assert!(stderr(&out).contains(expect), "{args:?}: {}", stderr(&out));

@@ -1204,6 +1204,33 @@ type = "fixed_value"
 value = "exact"
 "#;
 
+    /// Every case file shipped under cases/ parses and validates (its reference files
+    /// included), so that a case a README line points to cannot rot unnoticed.
+    #[test]
+    fn every_shipped_case_loads() {
+        fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
+            for e in std::fs::read_dir(dir).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() {
+                    walk(&p, out);
+                } else if p.extension().is_some_and(|x| x == "toml") {
+                    out.push(p);
+                }
+            }
+        }
+        let mut files = Vec::new();
+        walk(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("cases"),
+            &mut files,
+        );
+        assert!(files.len() > 30, "{} case files", files.len());
+        for f in &files {
+            if let Err(e) = Case::load(f) {
+                panic!("{}: {e}", f.display());
+            }
+        }
+    }
+
     #[test]
     fn good_case_derives_source() {
         let c = case(GOOD).unwrap();

@@ -27,6 +27,9 @@ use super::validation::{cached_run, interpolate, rms_deviation, tracks, Options,
 use crate::case::Case;
 use crate::particles::validation::{plot_lines, Outcome, Row, Series};
 
+/// The runs (case files under cases/dkt/, `--only` names).
+pub const DKT_RUNS: [&str; 2] = ["rho1500", "rho1140"];
+
 /// Sphere diameter [m].
 const D: f64 = 0.00167;
 /// Vertical centre distance below which the pair counts as side by side (tumbled) [m].
@@ -190,7 +193,8 @@ pub(crate) fn dkt(
     } else {
         &[("rho1500", true), ("rho1140", false)]
     };
-    for &(file, against_reference) in runs {
+    let wanted = |file: &str| opts.only.is_empty() || opts.only.iter().any(|o| o == file);
+    for &(file, against_reference) in runs.iter().filter(|r| wanted(r.0)) {
         let path = opts.case_file(cases, &format!("dkt/{file}"))?;
         let mut case = Case::load(&path).map_err(|e| e.to_string())?;
         if quick {

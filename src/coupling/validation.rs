@@ -41,8 +41,8 @@ pub struct Options {
     pub reuse: bool,
     /// gmsh parameters overriding every run's mesh (`--param h=0.0004`).
     pub params: Vec<(String, f64)>,
-    /// drag and ten-cate: the runs to make (folder names: [`DRAG_RUNS`],
-    /// [`TEN_CATE_RUNS`]); empty: all.
+    /// drag, ten-cate and dkt: the runs to make (folder names: [`DRAG_RUNS`],
+    /// [`TEN_CATE_RUNS`], [`super::dkt::DKT_RUNS`]); empty: all.
     pub only: Vec<String>,
     /// drag, ten-cate, dkt: run the octree-refined variant of every case
     /// (`<case>_refined.toml` beside it) instead of the graded mesh.
@@ -100,9 +100,10 @@ pub fn run(
         let known: &[&str] = match name {
             "drag" => &DRAG_RUNS,
             "ten-cate" => &TEN_CATE_RUNS,
+            "dkt" => &super::dkt::DKT_RUNS,
             _ => {
                 return Err(format!(
-                    "validate {name}: --only applies to drag and ten-cate"
+                    "validate {name}: --only applies to drag, ten-cate and dkt"
                 ))
             }
         };
@@ -124,7 +125,7 @@ pub fn run(
                 .iter()
                 .map(|r| (r.1.to_string(), format!("ten-cate/{}", r.1)))
                 .collect(),
-            _ => ["rho1500", "rho1140"]
+            _ => super::dkt::DKT_RUNS
                 .iter()
                 .map(|f| (f.to_string(), format!("dkt/{f}")))
                 .collect(),
