@@ -159,6 +159,10 @@ fn lubrication_cutoff_is_two_cells_around_the_particle() {
             "../../meshes/settling_graded.geo",
             s(&root().join("meshes/settling_graded.geo")),
         )
+        .replace(
+            "../../../shared/reference/",
+            &format!("{}/", root().join("../shared/reference").display()),
+        )
         .replace("h = 0.0015,", "h = 0.00375,")
         .replace("end_time = 4.1", "end_time = 0.002")
         .replace("[coupling]\n", "[coupling]\n[coupling.lubrication]\n");
