@@ -540,12 +540,12 @@ pub fn reference_metrics(case: &Case, dir: &Path, metrics: &mut BTreeMap<String,
     }
     // The measured curves, against particle 0's track in the run's particles.csv (where
     // it was written: rank 0's folder).
+    if reference.velocity_curve.is_none() && reference.gap_curve.is_none() {
+        return;
+    }
     let base = case.path.parent().unwrap_or(Path::new("."));
-    let csv = dir.join("particles.csv");
-    let wanted = reference.velocity_curve.is_some() || reference.gap_curve.is_some();
-    let Some(track) = wanted
-        .then(|| super::validation::tracks(&csv).ok())
-        .flatten()
+    let Some(track) = super::validation::tracks(&dir.join("particles.csv"))
+        .ok()
         .and_then(|t| t.into_iter().next())
     else {
         return;
@@ -634,6 +634,7 @@ fn cell_size_around(
 
 #[cfg(test)]
 mod tests {
+    use super::super::validation::{interpolate, reference_curve};
     use super::*;
 
     /// Goal: the curve metrics measure a track against the measured curves: ten Cate E3's
@@ -653,23 +654,14 @@ mod tests {
             .clone()
             .unwrap();
         let base = root.join("cases/ten-cate");
-        let v = super::super::validation::reference_curve(
-            &base.join(reference.velocity_curve.as_ref().unwrap()),
-        )
-        .unwrap();
-        let g = super::super::validation::reference_curve(
-            &base.join(reference.gap_curve.as_ref().unwrap()),
-        )
-        .unwrap();
+        let v = reference_curve(&base.join(reference.velocity_curve.unwrap())).unwrap();
+        let g = reference_curve(&base.join(reference.gap_curve.unwrap())).unwrap();
         let (r, d) = (0.0075, 0.015);
         let (t0, t1) = (0.0, 1.5);
         let mut csv = String::from("time,id,x,y,z,vx,vy,vz,wx,wy,wz,fx,fy,fz\n");
         for i in 0..=300 {
             let t = t0 + (t1 - t0) * i as f64 / 300.0;
-            let (Some(vz), Some(gap)) = (
-                super::super::validation::interpolate(&v, t),
-                super::super::validation::interpolate(&g, t),
-            ) else {
+            let (Some(vz), Some(gap)) = (interpolate(&v, t), interpolate(&g, t)) else {
                 continue;
             };
             let z = (gap + 0.1) * d + r;

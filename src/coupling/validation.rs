@@ -96,16 +96,17 @@ pub fn run(
             "validate {name}: --refined applies to the full drag, ten-cate and dkt sets (not --quick, not zick-homsy)"
         ));
     }
+    let known: Option<&[&str]> = match name {
+        "drag" => Some(&DRAG_RUNS),
+        "ten-cate" => Some(&TEN_CATE_RUNS),
+        "dkt" => Some(&super::dkt::DKT_RUNS),
+        _ => None,
+    };
     if !opts.only.is_empty() {
-        let known: &[&str] = match name {
-            "drag" => &DRAG_RUNS,
-            "ten-cate" => &TEN_CATE_RUNS,
-            "dkt" => &super::dkt::DKT_RUNS,
-            _ => {
-                return Err(format!(
-                    "validate {name}: --only applies to drag, ten-cate and dkt"
-                ))
-            }
+        let Some(known) = known else {
+            return Err(format!(
+                "validate {name}: --only applies to drag, ten-cate and dkt"
+            ));
         };
         if let Some(bad) = opts.only.iter().find(|o| !known.contains(&o.as_str())) {
             return Err(format!(
@@ -115,30 +116,20 @@ pub fn run(
         }
     }
     if opts.refined {
-        // Every refined case file of the set, before anything is run or written:
-        // (run name for --only, case file stem).
-        let runs: Vec<(String, String)> = match name {
-            "drag" => (1..=7)
-                .map(|k| (format!("case{k}"), format!("drag/case{k}")))
-                .collect(),
-            "ten-cate" => TEN_CATE
-                .iter()
-                .map(|r| (r.1.to_string(), format!("ten-cate/{}", r.1)))
-                .collect(),
-            _ => super::dkt::DKT_RUNS
-                .iter()
-                .map(|f| (f.to_string(), format!("dkt/{f}")))
-                .collect(),
-        };
-        let wanted = |run: &str| {
-            opts.only.is_empty()
-                || opts
-                    .only
-                    .iter()
-                    .any(|o| o == run || o == &format!("{run}-lubrication"))
-        };
-        for (_, stem) in runs.iter().filter(|r| wanted(&r.0)) {
-            opts.case_file(cases, stem)?;
+        // Every refined case file of the runs to make, before anything is run or
+        // written. A run's case file is its name with `-` for `_` (case4-wide:
+        // drag/case4_wide), the lubrication variant E1's; the 60 mm boxes have no
+        // refined variant and run only when named.
+        let runs = known.unwrap_or_default().iter().filter(|r| {
+            if opts.only.is_empty() {
+                !r.ends_with("-wide")
+            } else {
+                opts.only.iter().any(|o| o == *r)
+            }
+        });
+        for run in runs {
+            let stem = run.trim_end_matches("-lubrication").replace('-', "_");
+            opts.case_file(cases, &format!("{name}/{stem}"))?;
         }
     }
     let rank = comm.rank();
