@@ -486,6 +486,47 @@ pub(crate) fn rms_deviation(computed: &[(f64, f64)], reference: &[(f64, f64)]) -
     )
 }
 
+/// When a falling gap curve first reaches `h` (linear between the samples around it).
+fn crossing_time(curve: &[(f64, f64)], h: f64) -> Option<f64> {
+    let k = curve.iter().position(|p| p.1 <= h)?;
+    if k == 0 {
+        return Some(curve[0].0);
+    }
+    let (a, b) = (curve[k - 1], curve[k]);
+    Some(a.0 + (b.0 - a.0) * (a.1 - h) / (a.1 - b.1))
+}
+
+/// The final approach to the wall: the computed gap curve shifted in time so that it
+/// crosses `h` (diameters) when the measured one does, then the RMS of (computed −
+/// measured) at the measured points after that crossing, and how many; (NaN, 0) when
+/// either curve never comes down to `h`. The full-curve RMS is dominated by when the
+/// sphere arrives (the start height, the acceleration); this measures how it slows
+/// down near the wall, which is what the lubrication correction acts on.
+pub(crate) fn approach_deviation(
+    computed: &[(f64, f64)],
+    reference: &[(f64, f64)],
+    h: f64,
+) -> (f64, usize) {
+    let (Some(tc), Some(tr)) = (crossing_time(computed, h), crossing_time(reference, h)) else {
+        return (f64::NAN, 0);
+    };
+    let d: Vec<f64> = reference
+        .iter()
+        .filter(|p| p.0 > tr)
+        .filter_map(|&(t, r)| interpolate(computed, t - tr + tc).map(|c| c - r))
+        .collect();
+    if d.is_empty() {
+        return (f64::NAN, 0);
+    }
+    (
+        (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt(),
+        d.len(),
+    )
+}
+
+/// Where the final approach of [`approach_deviation`] starts [d].
+const APPROACH_GAP: f64 = 1.0;
+
 /// ten Cate et al. (2002), experiments E1–E4: case file, reference curve suffix.
 const TEN_CATE: [(&str, &str, &str); 4] = [
     ("E1", "e1", "Re1_5"),
@@ -662,17 +703,40 @@ fn ten_cate(
                     tolerance: f64::INFINITY,
                     wall_s: 0.0,
                 });
+                let (ra, na) = approach_deviation(&g, &g_ref, APPROACH_GAP);
+                rows.push(Row {
+                    label: format!(
+                        "{label}: final approach (measured h/d < {APPROACH_GAP}, curves shifted to cross it together), RMS at {na} points"
+                    ),
+                    value: ra,
+                    reference: 0.0,
+                    error: ra,
+                    tolerance: f64::INFINITY,
+                    wall_s: 0.0,
+                });
                 if k == 0 {
                     match gap_rms_e1 {
-                        None => gap_rms_e1 = Some(rg),
-                        Some(without) => rows.push(Row {
-                            label: "E1: gap RMS with lubrication / without (must be < 1)".into(),
-                            value: rg,
-                            reference: without,
-                            error: rg / without,
-                            tolerance: 1.0,
-                            wall_s: 0.0,
-                        }),
+                        None => gap_rms_e1 = Some((rg, ra)),
+                        Some((without, without_approach)) => {
+                            rows.push(Row {
+                                label: "E1: gap RMS with lubrication / without (must be < 1)"
+                                    .into(),
+                                value: rg,
+                                reference: without,
+                                error: rg / without,
+                                tolerance: 1.0,
+                                wall_s: 0.0,
+                            });
+                            rows.push(Row {
+                                label: "E1: final-approach RMS with lubrication / without (must be < 1)"
+                                    .into(),
+                                value: ra,
+                                reference: without_approach,
+                                error: ra / without_approach,
+                                tolerance: 1.0,
+                                wall_s: 0.0,
+                            });
+                        }
                     }
                 }
             }
@@ -1046,6 +1110,39 @@ mod tests {
     /// The terminal speed is the mean over the last tenth of the run: a speed wavering
     /// by ±0.4 % about 1.36e-3 m/s (drag case 1 at 8 cells per diameter) gives the mean,
     /// not the last sample; the steadiness window 0.7-0.8 of the run likewise.
+    /// The final-approach measure ignores when the sphere arrives and sees how it slows
+    /// down: a track that is the measured curve 0.4 s early scores 0, one that is also
+    /// 0.05 d low below the crossing scores 0.05, and one that never comes down to 1 d
+    /// scores NaN (a failure, not a pass).
+    #[test]
+    fn final_approach_is_measured_after_the_crossing() {
+        let measured: Vec<(f64, f64)> = (0..=40)
+            .map(|i| {
+                let t = 0.1 * i as f64;
+                (t, 2.0 * (-0.6 * t).exp())
+            })
+            .collect();
+        let early: Vec<(f64, f64)> = (0..=400)
+            .map(|i| {
+                let t = 0.01 * i as f64;
+                (t, 2.0 * (-0.6 * (t + 0.4)).exp())
+            })
+            .collect();
+        let (rms, n) = approach_deviation(&early, &measured, 1.0);
+        assert!(n > 20 && rms < 1e-3, "{rms} at {n}");
+        // The full-curve RMS sees the 0.4 s offset.
+        assert!(rms_deviation(&early, &measured).0 > 0.05);
+        // (the step at the crossing moves it by less than one 10 ms sample: 0.006 d)
+        let low: Vec<(f64, f64)> = early
+            .iter()
+            .map(|&(t, h)| (t, if h < 1.0 { h - 0.05 } else { h }))
+            .collect();
+        let (rms, _) = approach_deviation(&low, &measured, 1.0);
+        assert!((rms - 0.05).abs() < 1e-2, "{rms}");
+        let hovering: Vec<(f64, f64)> = early.iter().map(|&(t, h)| (t, h.max(1.2))).collect();
+        assert!(approach_deviation(&hovering, &measured, 1.0).0.is_nan());
+    }
+
     #[test]
     fn terminal_speed_is_the_mean_of_the_last_tenth() {
         let curve: Vec<(f64, f64)> = (0..=100)
