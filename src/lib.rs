@@ -23,6 +23,7 @@ pub mod discretisation;
 pub mod expr;
 pub mod fields;
 pub mod flow;
+pub mod interface;
 pub mod io;
 pub mod linalg;
 pub mod mesh;

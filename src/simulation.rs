@@ -361,6 +361,9 @@ pub fn check(case: &Case, comm: &SimpleCommunicator) -> Result<CheckReport, SimE
 
 /// Runs a case: solve, write fields and `summary.json`. Collective.
 pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<Summary, SimError> {
+    if case.free_surface.is_some() {
+        return crate::interface::kinematic::run(case, comm, opts);
+    }
     if case.file.coupling.is_some() {
         return crate::coupling::run::run(case, comm, opts);
     }

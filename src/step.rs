@@ -64,10 +64,38 @@ pub fn choose_dt(
     last_dt: f64,
     until: f64,
 ) -> StepSize {
+    let limits = TimeLimits {
+        dt: settings.dt,
+        max_courant: settings.max_courant,
+        max_dt: settings.max_dt,
+    };
+    choose_dt_with(&limits, || flow.courant(mesh, last_dt), last_dt, until)
+}
+
+/// The step limits of a case's `[time]` section.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeLimits {
+    /// The fixed (or first) step [s].
+    pub dt: f64,
+    /// Courant limit, if the step adapts.
+    pub max_courant: Option<f64>,
+    /// Largest adapted step [s].
+    pub max_dt: f64,
+}
+
+/// [`choose_dt`] for any transport: `courant` gives the Courant number of the last step
+/// size `last_dt` (of the flow, or of the interface).
+pub fn choose_dt_with(
+    limits: &TimeLimits,
+    courant: impl FnOnce() -> f64,
+    last_dt: f64,
+    until: f64,
+) -> StepSize {
+    let settings = limits;
     let (dt, mut why) = match settings.max_courant {
         None => (settings.dt, DtReason::Fixed),
         Some(co_max) => {
-            let co = flow.courant(mesh, last_dt);
+            let co = courant();
             let target = if co > 0.0 {
                 last_dt * co_max / co
             } else {

@@ -388,6 +388,72 @@ pub struct CaseFile {
     pub particles: Option<crate::particles::config::ParticlesSection>,
     /// Resolved CFD–DEM coupling of `[flow]` and `[particles]`.
     pub coupling: Option<CouplingSection>,
+    /// The free surface: a liquid volume fraction (the effect exists only with this
+    /// section; [`crate::interface`]).
+    pub free_surface: Option<FreeSurfaceSection>,
+}
+
+/// `[free_surface]`: the liquid volume fraction $\alpha$ ([`crate::interface`]).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FreeSurfaceSection {
+    /// The initial liquid as a level set of `x`, `y`, `z` [m]: liquid where it is
+    /// positive. A signed distance, or any function whose gradient is at most 1 near its
+    /// zero (cells are split where it may change sign).
+    pub initial: Spanned<String>,
+    /// Interface compression coefficient $c_\alpha$ (0: none; default 1).
+    #[serde(default = "default_compression")]
+    pub compression: f64,
+    /// Times a cut tetrahedron is split when the initial fraction is computed (0 to 8,
+    /// default 4: the linear interpolant on 4096 pieces of each cut tetrahedron).
+    #[serde(default = "default_initial_depth")]
+    pub initial_depth: u32,
+    /// `[free_surface.kinematic]`: a prescribed velocity instead of the flow solver
+    /// (advection verification: Zalesak, Rider & Kothe).
+    pub kinematic: Option<KinematicSection>,
+}
+
+/// `[free_surface.kinematic]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KinematicSection {
+    /// Vector potential $\mathbf A(\mathbf x, t)$ [m²/s] of the velocity
+    /// $\mathbf u = \nabla\times\mathbf A$, three expressions of `x`, `y`, `z`, `t`: the face
+    /// fluxes are the circulations $\oint\mathbf A\cdot d\mathbf l$ around the faces, so their
+    /// sum over every cell vanishes to round-off on any mesh.
+    pub vector_potential: Spanned<[String; 3]>,
+}
+
+fn default_compression() -> f64 {
+    crate::interface::vof::DEFAULT_COMPRESSION
+}
+
+fn default_initial_depth() -> u32 {
+    4
+}
+
+/// `[free_surface]` resolved.
+#[derive(Debug, Clone)]
+pub struct FreeSurfaceSettings {
+    /// Initial level set.
+    pub initial: Expr,
+    /// $c_\alpha$.
+    pub compression: f64,
+    /// Splits of cut tetrahedra.
+    pub initial_depth: u32,
+    /// The prescribed velocity's vector potential, with the run's time limits.
+    pub kinematic: Option<([Expr; 3], KinematicTime)>,
+}
+
+/// `[time]` of a kinematic free-surface run.
+#[derive(Debug, Clone, Copy)]
+pub struct KinematicTime {
+    /// End time [s].
+    pub end_time: f64,
+    /// Step limits.
+    pub limits: crate::step::TimeLimits,
+    /// Field output interval [s].
+    pub write_interval: Option<f64>,
 }
 
 /// `[coupling]`: resolved CFD–DEM (paper sections 3.1–3.3).
@@ -493,6 +559,8 @@ pub struct Case {
     pub poisson: Option<PoissonProblem>,
     /// Resolved flow settings, if the case has flow.
     pub flow: Option<FlowSettings>,
+    /// Resolved free surface, if the case has one.
+    pub free_surface: Option<FreeSurfaceSettings>,
 }
 
 /// `[flow]` and `[time]` validated.
@@ -557,6 +625,124 @@ pub struct PoissonProblem {
     pub non_orthogonal_correctors: usize,
     /// Relative change below which corrections stop.
     pub non_orthogonal_tolerance: f64,
+}
+
+/// `[free_surface]` checked and resolved; `invalid` builds the error naming the key.
+fn free_surface_settings(
+    fs: &FreeSurfaceSection,
+    parsed: &CaseFile,
+    invalid: &dyn Fn(std::ops::Range<usize>, &str, String) -> CaseError,
+) -> Result<FreeSurfaceSettings, CaseError> {
+    let initial = Expr::parse(fs.initial.get_ref())
+        .map_err(|m| invalid(fs.initial.span(), "free_surface.initial", m))?;
+    if !(fs.compression >= 0.0 && fs.compression <= 4.0) {
+        return Err(invalid(
+            0..0,
+            "free_surface.compression",
+            format!("must be in [0, 4] (got {})", fs.compression),
+        ));
+    }
+    if fs.initial_depth > 8 {
+        return Err(invalid(
+            0..0,
+            "free_surface.initial_depth",
+            format!("must be at most 8 (got {})", fs.initial_depth),
+        ));
+    }
+    if parsed.mesh.is_none() {
+        return Err(invalid(
+            0..0,
+            "mesh",
+            "[free_surface] needs a [mesh] section".into(),
+        ));
+    }
+    let kinematic = match &fs.kinematic {
+        None => {
+            return Err(invalid(
+                0..0,
+                "free_surface.kinematic",
+                "the free surface is not yet coupled to the flow solver (issue 6): give \
+                 [free_surface.kinematic] vector_potential = [...] to advect it with a \
+                 prescribed velocity"
+                    .into(),
+            ))
+        }
+        Some(k) => {
+            if parsed.flow.is_some() || parsed.poisson.is_some() || parsed.particles.is_some() {
+                return Err(invalid(
+                    0..0,
+                    "free_surface.kinematic",
+                    "a prescribed velocity excludes [flow], [poisson] and [particles]".into(),
+                ));
+            }
+            let span = k.vector_potential.span();
+            let a = k.vector_potential.get_ref();
+            let e = |text: &str| {
+                Expr::parse(text).map_err(|m| {
+                    invalid(span.clone(), "free_surface.kinematic.vector_potential", m)
+                })
+            };
+            let potential = [e(&a[0])?, e(&a[1])?, e(&a[2])?];
+            let Some(tm) = &parsed.time else {
+                return Err(invalid(
+                    0..0,
+                    "time",
+                    "[free_surface.kinematic] needs a [time] section".into(),
+                ));
+            };
+            let positive = |v: &Spanned<f64>, key: &str| -> Result<f64, CaseError> {
+                let x = *v.get_ref();
+                if x > 0.0 && x.is_finite() {
+                    Ok(x)
+                } else {
+                    Err(invalid(v.span(), key, format!("must be > 0 (got {x})")))
+                }
+            };
+            let end_time = positive(&tm.end_time, "time.end_time")?;
+            let dt = match &tm.dt {
+                Some(dt) => positive(dt, "time.dt")?,
+                None => {
+                    return Err(invalid(
+                        0..0,
+                        "time.dt",
+                        "is required with [free_surface]".into(),
+                    ))
+                }
+            };
+            let max_courant = match &tm.max_courant {
+                None => None,
+                Some(c) => {
+                    let x = positive(c, "time.max_courant")?;
+                    if x > 1.0 {
+                        return Err(invalid(
+                            c.span(),
+                            "time.max_courant",
+                            format!("must be <= 1 for the explicit interface transport (got {x})"),
+                        ));
+                    }
+                    Some(x)
+                }
+            };
+            Some((
+                potential,
+                KinematicTime {
+                    end_time,
+                    limits: crate::step::TimeLimits {
+                        dt,
+                        max_courant,
+                        max_dt: tm.max_dt.unwrap_or(10.0 * dt),
+                    },
+                    write_interval: tm.write_interval,
+                },
+            ))
+        }
+    };
+    Ok(FreeSurfaceSettings {
+        initial,
+        compression: fs.compression,
+        initial_depth: fs.initial_depth,
+        kinematic,
+    })
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
@@ -725,7 +911,7 @@ impl Case {
                     "[flow] needs a [time] section".into(),
                 ))
             }
-            (None, Some(_)) if parsed.particles.is_some() => None,
+            (None, Some(_)) if parsed.particles.is_some() || parsed.free_surface.is_some() => None,
             (None, Some(_)) => {
                 return Err(invalid(
                     0..0,
@@ -962,8 +1148,12 @@ impl Case {
                 }
             }
         }
+        let free_surface = match &parsed.free_surface {
+            None => None,
+            Some(fs) => Some(free_surface_settings(fs, &parsed, &invalid)?),
+        };
         match (poisson.is_some(), flow.is_some()) {
-            (false, false) if parsed.particles.is_some() => {}
+            (false, false) if parsed.particles.is_some() || free_surface.is_some() => {}
             (false, false) => {
                 return Err(invalid(
                     0..0,
@@ -1121,6 +1311,7 @@ impl Case {
             mesh_file,
             poisson,
             flow,
+            free_surface,
         })
     }
 
@@ -1135,6 +1326,9 @@ impl Case {
         }
         if self.file.coupling.is_some() {
             e.push("coupling");
+        }
+        if self.free_surface.is_some() {
+            e.push("free_surface");
         }
         if let Some(p) = &self.file.particles {
             e.push("particles");

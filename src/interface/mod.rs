@@ -1,0 +1,17 @@
+//! The free surface (issue 6; ROADMAP capability 5; paper section 2, Eqs. 1–2 and the
+//! i-CLSVoF framework of Xia & Kamlah 2024): the liquid volume fraction $\alpha$, its
+//! bounded conservative transport, and (to come) the level set for normals and
+//! curvature, variable density and viscosity, and the filtered surface-tension force.
+//!
+//! - [`init`]: $\alpha$ of every cell from a level-set expression (exact on split
+//!   tetrahedra);
+//! - [`vof`]: the advection step (upwind + limited high-order and compressive fluxes,
+//!   Zalesak/MULES), conservative to round-off and bounded without clipping;
+//! - [`kinematic`]: runs the transport in a prescribed divergence-free velocity (the
+//!   classic advection tests), reporting volume conservation, bounds and shape error.
+//!
+//! A case without `[free_surface]` builds none of this.
+
+pub mod init;
+pub mod kinematic;
+pub mod vof;
