@@ -22,8 +22,8 @@ fn assert_bounded_and_conservative(s: &serde_json::Value) {
 }
 
 /// Goal: the single vortex at N = 32 and 64 on hexahedra: bounded, conservative, and the
-/// returned circle's L1 error (relative to its volume) falls with the mesh (measured:
-/// 0.123 at N = 32, 0.079 at N = 64).
+/// returned circle's L1 error (relative to its volume) falls with the mesh (measured,
+/// RK2: 0.084 at N = 32, 0.047 at N = 64; forward Euler: 0.123, 0.079).
 #[test]
 fn single_vortex_on_hexahedra() {
     let mut errors = Vec::new();
@@ -45,12 +45,12 @@ fn single_vortex_on_hexahedra() {
         assert_bounded_and_conservative(&s);
         errors.push(metric(&s, "shape_error"));
     }
-    assert!(errors[0] < 0.15, "N = 32: shape error {}", errors[0]);
+    assert!(errors[0] < 0.1, "N = 32: shape error {}", errors[0]);
     assert!(errors[1] < 0.7 * errors[0], "errors {errors:?}");
 }
 
 /// Goal: the same on unstructured prisms (meshes/tri_slab.geo, N = 32: 2400 triangles of
-/// side 1/32): bounded and conservative, error within 0.11 (measured 0.088).
+/// side 1/32): bounded and conservative, error within 0.08 (measured 0.063).
 #[test]
 fn single_vortex_on_prisms() {
     let d = tmpdir("vortex-prisms");
@@ -70,7 +70,7 @@ fn single_vortex_on_prisms() {
     assert_bounded_and_conservative(&s);
     assert!(s["cells"].as_f64().unwrap() > 1500.0, "{}", s["cells"]);
     let e = metric(&s, "shape_error");
-    assert!(e < 0.11, "shape error {e}");
+    assert!(e < 0.08, "shape error {e}");
 }
 
 /// Goal: 1 and 2 ranks give the same transport (the shape error to 1e-12 relative).

@@ -408,6 +408,9 @@ pub struct FreeSurfaceSection {
     /// default 4: the linear interpolant on 4096 pieces of each cut tetrahedron).
     #[serde(default = "default_initial_depth")]
     pub initial_depth: u32,
+    /// Time integration of the transport: `rk2` (default) or `euler`.
+    #[serde(default)]
+    pub time_scheme: crate::interface::vof::VofTime,
     /// `[free_surface.kinematic]`: a prescribed velocity instead of the flow solver
     /// (advection verification: Zalesak, Rider & Kothe).
     pub kinematic: Option<KinematicSection>,
@@ -441,6 +444,8 @@ pub struct FreeSurfaceSettings {
     pub compression: f64,
     /// Splits of cut tetrahedra.
     pub initial_depth: u32,
+    /// Time integration.
+    pub time_scheme: crate::interface::vof::VofTime,
     /// The prescribed velocity's vector potential, with the run's time limits.
     pub kinematic: Option<([Expr; 3], KinematicTime)>,
 }
@@ -741,6 +746,7 @@ fn free_surface_settings(
         initial,
         compression: fs.compression,
         initial_depth: fs.initial_depth,
+        time_scheme: fs.time_scheme,
         kinematic,
     })
 }

@@ -137,7 +137,8 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     let (mesh, quality, mut timers, started) = crate::simulation::start_run(case, comm)?;
     let (scheme, mut alpha, alpha0) = {
         let _t = timers.scope("setup");
-        let scheme = VofAdvection::new(&mesh, fs.compression).map_err(SimError::Input)?;
+        let scheme =
+            VofAdvection::new(&mesh, fs.compression, fs.time_scheme).map_err(SimError::Input)?;
         let mut alpha = ScalarField::new(
             "alpha",
             &mesh,
