@@ -107,9 +107,15 @@ pub fn run(
     } else {
         let name = spec.parameter.clone().unwrap_or_default();
         for v in &spec.values {
-            if name == "time.dt" {
+            if name == "time.dt" || name == "time.max_dt" {
                 let mut c = case.clone();
                 match c.flow.as_mut() {
+                    // time.max_dt: the cap of an adaptive step, and the first step too
+                    // (so that the level's `dt` metric is the cap).
+                    Some(f) if name == "time.max_dt" => {
+                        f.max_dt = *v;
+                        f.dt = *v;
+                    }
                     Some(f) => f.dt = *v,
                     None => {
                         return Err(SimError::Input(format!(
@@ -118,7 +124,8 @@ pub fn run(
                         )))
                     }
                 }
-                rungs.push((format!("dt={v}"), c));
+                let label = if name == "time.dt" { "dt" } else { "max_dt" };
+                rungs.push((format!("{label}={v}"), c));
             } else {
                 let mut params = case.mesh_parameters.clone();
                 params.insert(name.clone(), *v);
@@ -192,7 +199,7 @@ pub fn run(
         ranks: comm.size() as usize,
         observed_order: observed_orders(
             &levels,
-            if spec.parameter.as_deref() == Some("time.dt") {
+            if matches!(spec.parameter.as_deref(), Some("time.dt" | "time.max_dt")) {
                 "dt"
             } else {
                 "h"

@@ -1276,12 +1276,12 @@ impl Case {
             if !study.values.is_empty() && study.parameter.is_none() {
                 return Err(invalid(0..0, "study.parameter", "missing".into()));
             }
-            let dt_ladder = study.parameter.as_deref() == Some("time.dt");
+            let dt_ladder = matches!(study.parameter.as_deref(), Some("time.dt" | "time.max_dt"));
             if dt_ladder && flow.is_none() {
                 return Err(invalid(
                     0..0,
                     "study.parameter",
-                    "\"time.dt\" needs a [flow] case".into(),
+                    "\"time.dt\" and \"time.max_dt\" need a [flow] case".into(),
                 ));
             }
             if !study.values.is_empty() && ext != "geo" && !dt_ladder {
