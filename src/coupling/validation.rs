@@ -606,6 +606,18 @@ fn ten_cate(
     let which: &[usize] = if quick { &[3] } else { &[3, 0, 1, 2] };
     let mut rows = Vec::new();
     let (mut v_series, mut g_series): (Vec<Series>, Vec<Series>) = (Vec::new(), Vec::new());
+    // The final approach: each gap curve shifted to cross APPROACH_GAP at t = 0.
+    let mut a_series: Vec<Series> = Vec::new();
+    let approach = |curve: &[(f64, f64)]| -> Vec<(f64, f64)> {
+        match crossing_time(curve, APPROACH_GAP) {
+            None => Vec::new(),
+            Some(tc) => curve
+                .iter()
+                .filter(|p| p.1 < 1.5 * APPROACH_GAP)
+                .map(|&(t, h)| (t - tc, h))
+                .collect(),
+        }
+    };
     let mut gap_rms_e1 = None;
     for &k in which {
         let (name, file, tag) = TEN_CATE[k];
@@ -745,6 +757,7 @@ fn ten_cate(
                 v.iter().map(|&(t, u)| (t, -u)).collect(),
                 true,
             ));
+            a_series.push((format!("{label} meniscus"), approach(&g), true));
             g_series.push((format!("{label} meniscus"), g, true));
         }
         v_series.push((
@@ -752,6 +765,7 @@ fn ten_cate(
             v_ref.iter().map(|&(t, u)| (t, -u)).collect(),
             false,
         ));
+        a_series.push((format!("{name} experiment"), approach(&g_ref), false));
         g_series.push((format!("{name} experiment"), g_ref, false));
     }
     let plot = if comm.rank() == 0 {
@@ -770,6 +784,15 @@ fn ten_cate(
             "h / d",
             &g_series,
         )?;
+        if !quick {
+            plot_lines(
+                &out.join("ten_cate_approach.png"),
+                "ten Cate et al. (2002): final approach (curves shifted to cross h/d = 1 at t = 0)",
+                "t - t(h/d = 1) [s]",
+                "h / d",
+                &a_series,
+            )?;
+        }
         Some(p)
     } else {
         None
