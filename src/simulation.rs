@@ -635,15 +635,7 @@ fn run_flow(
     let loop_s = loop_start.elapsed().as_secs_f64();
     let steps = flow.steps();
 
-    let mut metrics = BTreeMap::new();
-    metrics.insert("steps".to_string(), steps as f64);
-    metrics.insert("end_time".to_string(), t);
-    metrics.insert("loop_s".to_string(), loop_s);
-    metrics.insert(
-        "cell_steps_per_s".to_string(),
-        mesh.n_global as f64 * steps as f64 / loop_s.max(1e-12),
-    );
-    metrics.insert("max_courant".to_string(), max_co);
+    let mut metrics = time_loop_metrics(&mesh, steps, t, loop_s, max_co);
     metrics.insert("max_continuity_error".to_string(), max_cont);
     metrics.insert("kinetic_energy".to_string(), flow.kinetic_energy(&mesh));
     metrics.insert(
@@ -676,6 +668,27 @@ fn run_flow(
     drop(writer);
     write_summary(&summary, &out, rank)?;
     Ok(summary)
+}
+
+/// The metrics of every time loop: steps, end time, loop wall time, cell-steps per
+/// second and the largest Courant number.
+pub(crate) fn time_loop_metrics(
+    mesh: &Mesh,
+    steps: usize,
+    t: f64,
+    loop_s: f64,
+    max_courant: f64,
+) -> BTreeMap<String, f64> {
+    BTreeMap::from([
+        ("steps".to_string(), steps as f64),
+        ("end_time".to_string(), t),
+        ("loop_s".to_string(), loop_s),
+        (
+            "cell_steps_per_s".to_string(),
+            mesh.n_global as f64 * steps as f64 / loop_s.max(1e-12),
+        ),
+        ("max_courant".to_string(), max_courant),
+    ])
 }
 
 fn solver_name(prefix: &str) -> String {

@@ -695,48 +695,18 @@ fn free_surface_settings(
                     "[free_surface.kinematic] needs a [time] section".into(),
                 ));
             };
-            let positive = |v: &Spanned<f64>, key: &str| -> Result<f64, CaseError> {
-                let x = *v.get_ref();
-                if x > 0.0 && x.is_finite() {
-                    Ok(x)
-                } else {
-                    Err(invalid(v.span(), key, format!("must be > 0 (got {x})")))
-                }
-            };
-            let end_time = positive(&tm.end_time, "time.end_time")?;
-            let dt = match &tm.dt {
-                Some(dt) => positive(dt, "time.dt")?,
-                None => {
-                    return Err(invalid(
-                        0..0,
-                        "time.dt",
-                        "is required with [free_surface]".into(),
-                    ))
-                }
-            };
-            let max_courant = match &tm.max_courant {
-                None => None,
-                Some(c) => {
-                    let x = positive(c, "time.max_courant")?;
-                    if x > 1.0 {
-                        return Err(invalid(
-                            c.span(),
-                            "time.max_courant",
-                            format!("must be <= 1 for the explicit interface transport (got {x})"),
-                        ));
-                    }
-                    Some(x)
-                }
-            };
+            let (end_time, limits) = time_limits(
+                tm,
+                1.0,
+                " for the explicit interface transport",
+                "[free_surface]",
+                invalid,
+            )?;
             Some((
                 potential,
                 KinematicTime {
                     end_time,
-                    limits: crate::step::TimeLimits {
-                        dt,
-                        max_courant,
-                        max_dt: tm.max_dt.unwrap_or(10.0 * dt),
-                    },
+                    limits,
                     write_interval: tm.write_interval,
                 },
             ))
@@ -749,6 +719,65 @@ fn free_surface_settings(
         time_scheme: fs.time_scheme,
         kinematic,
     })
+}
+
+/// A finite value > 0, or the error naming `key` at its line.
+fn positive_value(
+    v: &Spanned<f64>,
+    key: &str,
+    invalid: &dyn Fn(std::ops::Range<usize>, &str, String) -> CaseError,
+) -> Result<f64, CaseError> {
+    let x = *v.get_ref();
+    if x > 0.0 && x.is_finite() {
+        Ok(x)
+    } else {
+        Err(invalid(v.span(), key, format!("must be > 0 (got {x})")))
+    }
+}
+
+/// `[time]`: the end time and the step limits; `max_courant` at most `co_limit` (`why`
+/// says for what), `dt` required (`effect` names the section that needs it).
+fn time_limits(
+    tm: &TimeSection,
+    co_limit: f64,
+    why: &str,
+    effect: &str,
+    invalid: &dyn Fn(std::ops::Range<usize>, &str, String) -> CaseError,
+) -> Result<(f64, crate::step::TimeLimits), CaseError> {
+    let positive = |v: &Spanned<f64>, key: &str| positive_value(v, key, invalid);
+    let end_time = positive(&tm.end_time, "time.end_time")?;
+    let dt = match &tm.dt {
+        Some(dt) => positive(dt, "time.dt")?,
+        None => {
+            return Err(invalid(
+                0..0,
+                "time.dt",
+                format!("is required with {effect}"),
+            ))
+        }
+    };
+    let max_courant = match &tm.max_courant {
+        None => None,
+        Some(c) => {
+            let x = positive(c, "time.max_courant")?;
+            if x > co_limit {
+                return Err(invalid(
+                    c.span(),
+                    "time.max_courant",
+                    format!("must be <= {co_limit}{why} (got {x})"),
+                ));
+            }
+            Some(x)
+        }
+    };
+    Ok((
+        end_time,
+        crate::step::TimeLimits {
+            dt,
+            max_courant,
+            max_dt: tm.max_dt.unwrap_or(10.0 * dt),
+        },
+    ))
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
@@ -926,14 +955,7 @@ impl Case {
                 ))
             }
             (Some(fl), Some(tm)) => {
-                let positive = |v: &Spanned<f64>, key: &str| -> Result<f64, CaseError> {
-                    let x = *v.get_ref();
-                    if x > 0.0 && x.is_finite() {
-                        Ok(x)
-                    } else {
-                        Err(invalid(v.span(), key, format!("must be > 0 (got {x})")))
-                    }
-                };
+                let positive = |v: &Spanned<f64>, key: &str| positive_value(v, key, &invalid);
                 let ranged =
                     |v: &Spanned<i64>, key: &str, lo: i64, hi: i64| -> Result<usize, CaseError> {
                         let x = *v.get_ref();
@@ -949,25 +971,7 @@ impl Case {
                     };
                 let density = positive(&fl.density, "flow.density")?;
                 let viscosity = positive(&fl.viscosity, "flow.viscosity")?;
-                let end_time = positive(&tm.end_time, "time.end_time")?;
-                let dt = match &tm.dt {
-                    Some(dt) => positive(dt, "time.dt")?,
-                    None => return Err(invalid(0..0, "time.dt", "is required with [flow]".into())),
-                };
-                let max_courant = match &tm.max_courant {
-                    None => None,
-                    Some(c) => {
-                        let x = positive(c, "time.max_courant")?;
-                        if x > 10.0 {
-                            return Err(invalid(
-                                c.span(),
-                                "time.max_courant",
-                                format!("must be <= 10 (got {x})"),
-                            ));
-                        }
-                        Some(x)
-                    }
-                };
+                let (end_time, limits) = time_limits(tm, 10.0, "", "[flow]", &invalid)?;
                 let exact_velocity = match &fl.exact_velocity {
                     None => None,
                     Some([a, b, c]) => {
@@ -1016,9 +1020,9 @@ impl Case {
                         other => other,
                     },
                     end_time,
-                    dt,
-                    max_courant,
-                    max_dt: tm.max_dt.unwrap_or(10.0 * dt),
+                    dt: limits.dt,
+                    max_courant: limits.max_courant,
+                    max_dt: limits.max_dt,
                     write_interval: tm.write_interval,
                 })
             }

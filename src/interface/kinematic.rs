@@ -269,15 +269,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
             .sum::<f64>(),
     ) / v0;
 
-    let mut metrics = BTreeMap::new();
-    metrics.insert("steps".to_string(), steps as f64);
-    metrics.insert("end_time".to_string(), t);
-    metrics.insert("loop_s".to_string(), loop_s);
-    metrics.insert(
-        "cell_steps_per_s".to_string(),
-        mesh.n_global as f64 * steps as f64 / loop_s.max(1e-12),
-    );
-    metrics.insert("max_courant".to_string(), max_co);
+    let mut metrics = crate::simulation::time_loop_metrics(&mesh, steps, t, loop_s, max_co);
     metrics.insert("liquid_volume".to_string(), v0);
     metrics.insert("volume_change_per_step".to_string(), max_change);
     metrics.insert("volume_drift".to_string(), (v_end - v0).abs() / v0);
