@@ -949,6 +949,31 @@ fn drag(
             f64::INFINITY,
             0.0,
         ));
+        // The peer's mesh check, where it was run: the wide duct with every band refined
+        // once more (surface cells d/64), against Eq. 56 and against the standard mesh.
+        if let Some(fine) = body_fitted::find(&peer, mu, body_fitted::WIDE, 1) {
+            rows.push(Row::relative(
+                format!(
+                    "case {}: body-fitted OpenFOAM unbounded at d/64 ({:.0} cells) vs BL unbounded",
+                    k + 1,
+                    fine.cells
+                ),
+                fine.u_t,
+                u_inf,
+                f64::INFINITY,
+                0.0,
+            ));
+            rows.push(Row::relative(
+                format!(
+                    "case {}: body-fitted OpenFOAM unbounded, d/64 vs d/32 (its mesh error)",
+                    k + 1
+                ),
+                fine.u_t,
+                peer_inf,
+                f64::INFINITY,
+                0.0,
+            ));
+        }
         rows.push(Row::relative(
             format!("case {}: C_d (Eq. 54) vs Eq. 56 raw", k + 1),
             cd,
