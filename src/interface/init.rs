@@ -22,7 +22,7 @@ fn tet_volume(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> f64 {
 
 /// Volume of $\{\psi_h > 0\}$ in the tetrahedron `x` with vertex values `s` (linear
 /// interpolation), exactly.
-fn linear_cut_volume(x: &[Vec3; 4], s: &[f64; 4]) -> f64 {
+pub(crate) fn linear_cut_volume(x: &[Vec3; 4], s: &[f64; 4]) -> f64 {
     let inside: Vec<usize> = (0..4).filter(|&i| s[i] > 0.0).collect();
     let outside: Vec<usize> = (0..4).filter(|&i| s[i] <= 0.0).collect();
     let full = tet_volume(&x[0], &x[1], &x[2], &x[3]);
@@ -92,26 +92,35 @@ fn tet_liquid_volume(x: [Vec3; 4], psi: &dyn Fn(&Vec3) -> f64, depth: u32) -> f6
         .sum()
 }
 
+/// The tetrahedra (cell centroid, face centroid, one edge of the face) that make up the
+/// owned cell `c`.
+pub fn cell_tetrahedra(mesh: &Mesh, c: usize) -> Vec<[Vec3; 4]> {
+    let centre = mesh.cell_centre[c];
+    let mut tets = Vec::new();
+    for &face in mesh.faces_of(c) {
+        let nodes = mesh.face(face);
+        let fc = mesh.face_centre[face];
+        for k in 0..nodes.len() {
+            let (p, q) = (
+                mesh.points[nodes[k]],
+                mesh.points[nodes[(k + 1) % nodes.len()]],
+            );
+            tets.push([centre, fc, p, q]);
+        }
+    }
+    tets
+}
+
 /// Liquid fraction of every local cell (owned cells computed, ghosts exchanged) from the
 /// level set `psi` at time 0, splitting cut tetrahedra `depth` times.
 pub fn volume_fraction(mesh: &Mesh, psi: &Expr, depth: u32) -> Vec<f64> {
     let f = |p: &Vec3| psi.eval(p, 0.0);
     let mut alpha = vec![0.0; mesh.n_local()];
     for (c, a) in alpha.iter_mut().enumerate().take(mesh.n_owned) {
-        let centre = mesh.cell_centre[c];
         let (mut liquid, mut total) = (0.0, 0.0);
-        for &face in mesh.faces_of(c) {
-            let nodes = mesh.face(face);
-            let fc = mesh.face_centre[face];
-            for k in 0..nodes.len() {
-                let (p, q) = (
-                    mesh.points[nodes[k]],
-                    mesh.points[nodes[(k + 1) % nodes.len()]],
-                );
-                let tet = [centre, fc, p, q];
-                total += tet_volume(&tet[0], &tet[1], &tet[2], &tet[3]);
-                liquid += tet_liquid_volume(tet, &f, depth);
-            }
+        for tet in cell_tetrahedra(mesh, c) {
+            total += tet_volume(&tet[0], &tet[1], &tet[2], &tet[3]);
+            liquid += tet_liquid_volume(tet, &f, depth);
         }
         *a = if total > 0.0 {
             (liquid / total).clamp(0.0, 1.0)

@@ -7,6 +7,8 @@
 //!   tetrahedra);
 //! - [`vof`]: the advection step (upwind + limited high-order and compressive fluxes,
 //!   Zalesak/MULES), conservative to round-off and bounded without clipping;
+//! - [`plic`]: the interface plane of a cut cell (exact volume, cut polygon area and
+//!   centroid), the start of the curvature and level-set stages;
 //! - [`kinematic`]: runs the transport in a prescribed divergence-free velocity (the
 //!   classic advection tests), reporting volume conservation, bounds and shape error.
 //!
@@ -14,4 +16,5 @@
 
 pub mod init;
 pub mod kinematic;
+pub mod plic;
 pub mod vof;
