@@ -20,7 +20,7 @@ use std::time::Instant;
 
 use mpi::topology::{Communicator, SimpleCommunicator};
 
-use super::vof::VofAdvection;
+use super::vof::{liquid_volume, VofAdvection};
 use crate::case::Case;
 use crate::expr::Expr;
 use crate::fields::{BoundaryCondition, ScalarField};
@@ -149,14 +149,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         let alpha0 = alpha.values.clone();
         (scheme, alpha, alpha0)
     };
-    let volume = |a: &[f64]| -> f64 {
-        mesh.sum(
-            (0..mesh.n_owned)
-                .map(|c| a[c] * mesh.cell_volume[c])
-                .sum::<f64>(),
-        )
-    };
-    let v0 = volume(&alpha.values);
+    let v0 = liquid_volume(&mesh, &alpha.values);
     if v0 <= 0.0 {
         return Err(SimError::Input(format!(
             "{}: free_surface.initial puts no liquid in the mesh",
@@ -262,7 +255,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         }
     }
     let loop_s = loop_start.elapsed().as_secs_f64();
-    let v_end = volume(&alpha.values);
+    let v_end = liquid_volume(&mesh, &alpha.values);
     let shape = mesh.sum(
         (0..mesh.n_owned)
             .map(|c| (alpha.values[c] - alpha0[c]).abs() * mesh.cell_volume[c])

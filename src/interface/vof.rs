@@ -27,7 +27,7 @@
 //! ($\Delta t\,|\nabla\cdot\phi|$). The face liquid flux $F_f$ is returned, so that mass
 //! and momentum can be convected consistently with it.
 
-use crate::discretisation::fvc::LeastSquares;
+use crate::discretisation::fvc::{self, LeastSquares};
 use crate::fields::ScalarField;
 use crate::mesh::{Mesh, Vec3};
 
@@ -119,61 +119,44 @@ impl VofAdvection {
         phi: &[f64],
         dt: f64,
     ) -> (Vec<f64>, AdvectionReport) {
-        match self.time {
-            VofTime::Euler => self.euler_step(mesh, alpha, phi, dt),
+        let volume_before = liquid_volume(mesh, &alpha.values);
+        let flux = match self.time {
+            VofTime::Euler => self.euler_stage(mesh, alpha, phi, dt),
             VofTime::Rk2 => {
                 let start = alpha.values.clone();
-                let (f1, r1) = self.euler_step(mesh, alpha, phi, dt);
-                let (f2, _) = self.euler_step(mesh, alpha, phi, dt);
+                let f1 = self.euler_stage(mesh, alpha, phi, dt);
+                let f2 = self.euler_stage(mesh, alpha, phi, dt);
                 for (a, a0) in alpha.values.iter_mut().zip(&start) {
                     *a = 0.5 * (*a + a0);
                 }
                 alpha.update_boundary(mesh);
-                let owned = &alpha.values[..mesh.n_owned];
-                let volume_after = mesh.sum(
-                    owned
-                        .iter()
-                        .zip(&mesh.cell_volume)
-                        .map(|(a, v)| a * v)
-                        .sum::<f64>(),
-                );
-                let lo = owned.iter().copied().fold(f64::INFINITY, f64::min);
-                let hi = owned.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                let flux: Vec<f64> = f1.iter().zip(&f2).map(|(a, b)| 0.5 * (a + b)).collect();
-                let outflow: f64 = flux[mesh.n_internal..]
-                    .iter()
-                    .zip(&mesh.owner[mesh.n_internal..])
-                    .filter(|(_, &p)| p < mesh.n_owned)
-                    .map(|(f, _)| f * dt)
-                    .sum();
-                let report = AdvectionReport {
-                    min: -mesh.max(-lo),
-                    max: mesh.max(hi),
-                    volume_after,
-                    boundary_outflow: mesh.sum(outflow),
-                    ..r1
-                };
-                (flux, report)
+                f1.iter().zip(&f2).map(|(a, b)| 0.5 * (a + b)).collect()
             }
-        }
+        };
+        let owned = &alpha.values[..mesh.n_owned];
+        let lo = owned.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = owned.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let outflow: f64 = (mesh.n_internal..mesh.n_faces())
+            .filter(|&f| mesh.owner[f] < mesh.n_owned)
+            .map(|f| flux[f] * dt)
+            .sum();
+        let report = AdvectionReport {
+            courant: Self::courant(mesh, phi, dt),
+            min: -mesh.max(-lo),
+            max: mesh.max(hi),
+            volume_before,
+            volume_after: liquid_volume(mesh, &alpha.values),
+            boundary_outflow: mesh.sum(outflow),
+        };
+        (flux, report)
     }
 
-    /// One forward-Euler stage of the limited transport.
-    fn euler_step(
-        &self,
-        mesh: &Mesh,
-        alpha: &mut ScalarField,
-        phi: &[f64],
-        dt: f64,
-    ) -> (Vec<f64>, AdvectionReport) {
+    /// One forward-Euler stage of the limited transport: updates `alpha` (ghosts and
+    /// boundary values too) and returns the stage's face liquid flux.
+    fn euler_stage(&self, mesh: &Mesh, alpha: &mut ScalarField, phi: &[f64], dt: f64) -> Vec<f64> {
         let n_in = mesh.n_internal;
         let n_owned = mesh.n_owned;
         let a = &alpha.values;
-        let volume_before = mesh.sum(
-            (0..n_owned)
-                .map(|c| a[c] * mesh.cell_volume[c])
-                .sum::<f64>(),
-        );
         let grad = self.lsq.grad(mesh, alpha);
 
         // Low-order and antidiffusive fluxes.
@@ -220,27 +203,13 @@ impl VofAdvection {
         }
 
         // Low-order solution and the local bounds.
-        let mut net_low = vec![0.0; n_owned];
-        for (f, &flux) in low.iter().enumerate() {
-            let p = mesh.owner[f];
-            if p < n_owned {
-                net_low[p] += flux;
-            }
-            if f < n_in && mesh.neighbour[f] < n_owned {
-                net_low[mesh.neighbour[f]] -= flux;
-            }
-        }
         let mut a_low = vec![0.0; mesh.n_local()];
-        for c in 0..n_owned {
-            a_low[c] = a[c] - dt * net_low[c] / mesh.cell_volume[c];
+        for (c, d) in fvc::div(mesh, &low).into_iter().enumerate() {
+            a_low[c] = a[c] - dt * d;
         }
         mesh.exchange(&mut a_low, 1);
-        let mut hi = vec![f64::NEG_INFINITY; n_owned];
-        let mut lo = vec![f64::INFINITY; n_owned];
-        for c in 0..n_owned {
-            hi[c] = a[c].max(a_low[c]);
-            lo[c] = a[c].min(a_low[c]);
-        }
+        let mut hi: Vec<f64> = (0..n_owned).map(|c| a[c].max(a_low[c])).collect();
+        let mut lo: Vec<f64> = (0..n_owned).map(|c| a[c].min(a_low[c])).collect();
         for f in 0..n_in {
             let (p, q) = (mesh.owner[f], mesh.neighbour[f]);
             let (vp, vq) = (a[p].max(a_low[p]), a[q].max(a_low[q]));
@@ -302,42 +271,22 @@ impl VofAdvection {
             };
             flux_alpha[f] += lambda * af;
         }
-        let mut net = vec![0.0; n_owned];
-        let mut boundary_outflow = 0.0;
-        for (f, &flux) in flux_alpha.iter().enumerate() {
-            let p = mesh.owner[f];
-            if p < n_owned {
-                net[p] += flux;
-                if f >= n_in {
-                    boundary_outflow += flux * dt;
-                }
-            }
-            if f < n_in && mesh.neighbour[f] < n_owned {
-                net[mesh.neighbour[f]] -= flux;
-            }
-        }
-        let (mut amin, mut amax) = (f64::INFINITY, f64::NEG_INFINITY);
-        for c in 0..n_owned {
-            let v = alpha.values[c] - dt * net[c] / mesh.cell_volume[c];
-            alpha.values[c] = v;
-            amin = amin.min(v);
-            amax = amax.max(v);
+        for (c, d) in fvc::div(mesh, &flux_alpha).into_iter().enumerate() {
+            alpha.values[c] -= dt * d;
         }
         alpha.exchange(mesh);
         alpha.update_boundary(mesh);
-        let volume_after = mesh.sum(
-            (0..n_owned)
-                .map(|c| alpha.values[c] * mesh.cell_volume[c])
-                .sum::<f64>(),
-        );
-        let report = AdvectionReport {
-            courant: Self::courant(mesh, phi, dt),
-            min: -mesh.max(-amin),
-            max: mesh.max(amax),
-            volume_before,
-            volume_after,
-            boundary_outflow: mesh.sum(boundary_outflow),
-        };
-        (flux_alpha, report)
+        flux_alpha
     }
+}
+
+/// Liquid volume $\sum_P \alpha_P V_P$ over the owned cells of all ranks [m³].
+pub fn liquid_volume(mesh: &Mesh, alpha: &[f64]) -> f64 {
+    mesh.sum(
+        alpha[..mesh.n_owned]
+            .iter()
+            .zip(&mesh.cell_volume)
+            .map(|(a, v)| a * v)
+            .sum::<f64>(),
+    )
 }
