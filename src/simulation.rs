@@ -361,8 +361,12 @@ pub fn check(case: &Case, comm: &SimpleCommunicator) -> Result<CheckReport, SimE
 
 /// Runs a case: solve, write fields and `summary.json`. Collective.
 pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<Summary, SimError> {
-    if case.free_surface.is_some() {
-        return crate::interface::kinematic::run(case, comm, opts);
+    if let Some(fs) = &case.free_surface {
+        return if fs.kinematic.is_some() {
+            crate::interface::kinematic::run(case, comm, opts)
+        } else {
+            crate::interface::two_phase::run(case, comm, opts)
+        };
     }
     if case.file.coupling.is_some() {
         return crate::coupling::run::run(case, comm, opts);
@@ -691,7 +695,7 @@ pub(crate) fn time_loop_metrics(
     ])
 }
 
-fn solver_name(prefix: &str) -> String {
+pub(crate) fn solver_name(prefix: &str) -> String {
     let ksp = linalg::options_get_string(&format!("-{prefix}ksp_type")).unwrap_or_default();
     let pc = linalg::options_get_string(&format!("-{prefix}pc_type")).unwrap_or_default();
     format!("{ksp}+{pc}")

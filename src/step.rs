@@ -4,7 +4,8 @@
 //!
 //! ```text
 //! choose dt (fixed, or from max_courant, capped by the output times and max_dt)
-//! [free surface]   (later)
+//! [free surface]   alpha moved with the last face flux, then the mixture's density,
+//!                  viscosity and mass flux handed to the flow (advance_free_surface)
 //! flow             momentum predictor, pressure correctors (PIMPLE)
 //! [particles]      (later)
 //! report           Courant, continuity error, iterations
@@ -140,6 +141,27 @@ pub fn advance(
     timers: &mut Timers,
 ) -> Result<StepReport, SimError> {
     flow.step(mesh, dt, timers)
+}
+
+/// One step of a free-surface flow: $\alpha$ with the face flux $\phi^n$, the mixture
+/// from $\alpha^{n+1}$ and the step's liquid flux, then the flow.
+pub fn advance_free_surface(
+    flow: &mut Flow,
+    fs: &mut crate::interface::two_phase::FreeSurface,
+    mesh: &Mesh,
+    dt: f64,
+    timers: &mut Timers,
+) -> Result<(StepReport, crate::interface::vof::AdvectionReport), SimError> {
+    let (liquid_flux, adv) = {
+        let _t = timers.scope("interface");
+        let phi = flow.phi.clone();
+        let (liquid_flux, adv) = fs.advect(mesh, &phi, dt);
+        fs.update_mixture(mesh, flow, &phi, &liquid_flux);
+        (liquid_flux, adv)
+    };
+    drop(liquid_flux);
+    let report = flow.step(mesh, dt, timers)?;
+    Ok((report, adv))
 }
 
 #[cfg(test)]

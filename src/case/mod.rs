@@ -233,9 +233,9 @@ pub struct FlowSection {
     /// Convection scheme.
     #[serde(default)]
     pub convection: crate::discretisation::convection::ConvectionScheme,
-    /// Time scheme.
-    #[serde(default)]
-    pub time_scheme: TimeScheme,
+    /// Time scheme (default `bdf2`; with a `[free_surface]` only `euler`, its default
+    /// there: the explicit interface transport is first order in its coupling).
+    pub time_scheme: Option<TimeScheme>,
     /// PISO pressure correctors per outer iteration (1..=10).
     #[serde(default = "default_piso")]
     pub correctors: Spanned<i64>,
@@ -414,6 +414,54 @@ pub struct FreeSurfaceSection {
     /// `[free_surface.kinematic]`: a prescribed velocity instead of the flow solver
     /// (advection verification: Zalesak, Rider & Kothe).
     pub kinematic: Option<KinematicSection>,
+    /// `[free_surface.gas]`: the second phase of a free-surface flow (`[flow]` density
+    /// and viscosity are the liquid's).
+    pub gas: Option<GasSection>,
+    /// `[free_surface.front]`: track the liquid front along a direction and compare it
+    /// with a published curve.
+    pub front: Option<FrontSection>,
+}
+
+/// `[free_surface.gas]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GasSection {
+    /// Density $\rho_g$ [kg/m³], > 0.
+    pub density: Spanned<f64>,
+    /// Dynamic viscosity $\mu_g$ [Pa s], > 0.
+    pub viscosity: Spanned<f64>,
+}
+
+/// `[free_surface.front]`: the front $X(t) = \max\{(\mathbf C_P - \mathbf x_0)\cdot\hat{\mathbf e} :
+/// \alpha_P \ge \tfrac12\}$ over the cell centres (OpenFOAM's `fieldExtents` with threshold
+/// 0.5), written to `front.csv`; with a reference, compared in the scales the reference
+/// is published in ($Z = X/L$ against $T = t/t_s$).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrontSection {
+    /// Direction $\hat{\mathbf e}$ (normalised).
+    pub direction: [f64; 3],
+    /// Origin $\mathbf x_0$ [m].
+    #[serde(default)]
+    pub origin: [f64; 3],
+    /// Length scale $L$ of the reference [m] (default 1).
+    pub length_scale: Option<f64>,
+    /// Time scale $t_s$ of the reference [s] (default 1).
+    pub time_scale: Option<f64>,
+    /// Reference times $T$ (in units of `time_scale`).
+    #[serde(default)]
+    pub reference_time: Vec<f64>,
+    /// Reference front positions $Z$ (in units of `length_scale`).
+    #[serde(default)]
+    pub reference_position: Vec<f64>,
+    /// Fit one shift $\Delta T$ of the reference's time origin (an experiment's release is
+    /// not instantaneous): $Z(T - \Delta T)$ against $Z_{ref}(T)$, $\Delta T$ in $[-1, 1]$ by
+    /// least squares; the shift and the RMS after it are reported, and `tolerance`
+    /// applies to that RMS. Default false.
+    #[serde(default)]
+    pub fit_time_shift: bool,
+    /// Largest RMS of $Z - Z_{ref}$ the validation accepts (reported as `front_pass`).
+    pub tolerance: Option<f64>,
 }
 
 /// `[free_surface.kinematic]`.
@@ -448,6 +496,10 @@ pub struct FreeSurfaceSettings {
     pub time_scheme: crate::interface::vof::VofTime,
     /// The prescribed velocity's vector potential, with the run's time limits.
     pub kinematic: Option<([Expr; 3], KinematicTime)>,
+    /// The gas of a free-surface flow: (density [kg/m³], viscosity [Pa s]).
+    pub gas: Option<(f64, f64)>,
+    /// Front tracking.
+    pub front: Option<FrontSection>,
 }
 
 /// `[time]` of a kinematic free-surface run.
@@ -663,14 +715,39 @@ fn free_surface_settings(
     }
     let kinematic = match &fs.kinematic {
         None => {
-            return Err(invalid(
-                0..0,
-                "free_surface.kinematic",
-                "the free surface is not yet coupled to the flow solver (issue 6): give \
-                 [free_surface.kinematic] vector_potential = [...] to advect it with a \
-                 prescribed velocity"
-                    .into(),
-            ))
+            if parsed.flow.is_none() {
+                return Err(invalid(
+                    0..0,
+                    "free_surface",
+                    "a free surface moves with [flow] (its density and viscosity are the \
+                     liquid's, [free_surface.gas] the gas's) or with a prescribed \
+                     [free_surface.kinematic] vector_potential = [...]"
+                        .into(),
+                ));
+            }
+            if parsed.poisson.is_some() || parsed.particles.is_some() {
+                return Err(invalid(
+                    0..0,
+                    "free_surface",
+                    "a free-surface flow cannot yet be combined with [poisson] or [particles]"
+                        .into(),
+                ));
+            }
+            if let Some(tm) = &parsed.time {
+                if let Some(c) = &tm.max_courant {
+                    if *c.get_ref() > 1.0 {
+                        return Err(invalid(
+                            c.span(),
+                            "time.max_courant",
+                            format!(
+                                "must be <= 1 for the explicit interface transport (got {})",
+                                c.get_ref()
+                            ),
+                        ));
+                    }
+                }
+            }
+            None
         }
         Some(k) => {
             if parsed.flow.is_some() || parsed.poisson.is_some() || parsed.particles.is_some() {
@@ -712,12 +789,80 @@ fn free_surface_settings(
             ))
         }
     };
+    let gas = match (&fs.gas, &kinematic) {
+        (Some(_), Some(_)) => {
+            return Err(invalid(
+                0..0,
+                "free_surface.gas",
+                "a prescribed velocity ([free_surface.kinematic]) has no phases".into(),
+            ))
+        }
+        (None, None) => {
+            return Err(invalid(
+                0..0,
+                "free_surface.gas",
+                "a free-surface flow needs the gas: [free_surface.gas] density = ..., \
+                 viscosity = ..."
+                    .into(),
+            ))
+        }
+        (Some(g), None) => Some((
+            positive_value(&g.density, "free_surface.gas.density", invalid)?,
+            positive_value(&g.viscosity, "free_surface.gas.viscosity", invalid)?,
+        )),
+        (None, Some(_)) => None,
+    };
+    if let Some(fr) = &fs.front {
+        let d = crate::mesh::Vec3::from(fr.direction);
+        if !(d.norm() > 0.0 && d.norm().is_finite()) {
+            return Err(invalid(
+                0..0,
+                "free_surface.front.direction",
+                "must be a non-zero vector".into(),
+            ));
+        }
+        for (key, v) in [
+            ("length_scale", fr.length_scale),
+            ("time_scale", fr.time_scale),
+            ("tolerance", fr.tolerance),
+        ] {
+            if let Some(v) = v {
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(invalid(
+                        0..0,
+                        &format!("free_surface.front.{key}"),
+                        format!("must be > 0 (got {v})"),
+                    ));
+                }
+            }
+        }
+        if fr.reference_time.len() != fr.reference_position.len() {
+            return Err(invalid(
+                0..0,
+                "free_surface.front.reference_position",
+                format!(
+                    "has {} values for {} reference_time values",
+                    fr.reference_position.len(),
+                    fr.reference_time.len()
+                ),
+            ));
+        }
+        if fr.reference_time.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(invalid(
+                0..0,
+                "free_surface.front.reference_time",
+                "must increase".into(),
+            ));
+        }
+    }
     Ok(FreeSurfaceSettings {
         initial,
         compression: fs.compression,
         initial_depth: fs.initial_depth,
         time_scheme: fs.time_scheme,
         kinematic,
+        gas,
+        front: fs.front.clone(),
     })
 }
 
@@ -987,7 +1132,20 @@ impl Case {
                     viscosity,
                     gravity: fl.gravity,
                     convection: fl.convection,
-                    time_scheme: fl.time_scheme,
+                    time_scheme: match (fl.time_scheme, parsed.free_surface.is_some()) {
+                        (None, false) => TimeScheme::Bdf2,
+                        (None, true) | (Some(TimeScheme::Euler), _) => TimeScheme::Euler,
+                        (Some(TimeScheme::Bdf2), true) => {
+                            return Err(invalid(
+                                0..0,
+                                "flow.time_scheme",
+                                "a free-surface flow steps with \"euler\" (its density and \
+                                 mass flux come from one explicit interface step)"
+                                    .into(),
+                            ))
+                        }
+                        (Some(s), false) => s,
+                    },
                     correctors: ranged(&fl.correctors, "flow.correctors", 1, 10)?,
                     outer_correctors: ranged(&fl.outer_correctors, "flow.outer_correctors", 1, 50)?,
                     outer_tolerance: if (0.0..1.0).contains(&fl.outer_tolerance) {

@@ -85,6 +85,36 @@ pub struct BodyForcing {
     pub stencil_coeff: Vec<f64>,
 }
 
+/// Variable density (a free-surface flow, [`crate::interface::two_phase`]): the cell
+/// densities of the new and the old time level, the boundary-face density and the face
+/// mass flux $\rho\phi$ of the step, consistent with the transport of the liquid fraction
+/// (so that $(\rho^{n+1}-\rho^n)V/\Delta t + \sum_f(\rho\phi)_f = 0$ in every cell, and the
+/// momentum equation in conservative form keeps a density ratio of 1000 stable).
+///
+/// With a mixture the momentum equation reads
+/// $$ \partial_t(\rho\mathbf u) + \nabla\cdot(\rho\phi\,\mathbf u) =
+///    \nabla\cdot(\mu\nabla\mathbf u) - \nabla p_{rgh} - (\mathbf g\cdot\mathbf x)\nabla\rho $$
+/// (interFoam's form, paper Eq. 2 with $p = p_{rgh} + \rho\mathbf g\cdot\mathbf x$):
+/// the buoyancy term is a face flux $-(\mathbf g\cdot\mathbf x_f)(\rho_N-\rho_P)\,a_f\,(V/a_P)_f$ with
+/// the same face coefficient $a_f = |\mathbf S_f|^2/(\mathbf d\cdot\mathbf S_f)$ as the pressure's,
+/// and the cell velocity is rebuilt from the face forces
+/// ($\mathbf u = \mathbf H/a_P + (V/a_P)\,\mathcal R[\,\cdot\,]$, OpenFOAM's `fvc::reconstruct`), so that
+/// a fluid at rest in any density field stays at rest (balanced force).
+#[derive(Debug, Clone)]
+pub struct Mixture {
+    /// $\rho^{n+1}$ of the local cells [kg/m³].
+    pub rho: Vec<f64>,
+    /// $\rho^n$ of the local cells [kg/m³].
+    pub rho_old: Vec<f64>,
+    /// $\rho$ on the boundary faces (indexed like boundary values) [kg/m³].
+    pub rho_boundary: Vec<f64>,
+    /// $(\rho\phi)_f$ of every local face [kg/s].
+    pub mass_flux: Vec<f64>,
+    /// $(\sum_f \mathbf S_f\mathbf S_f^T/|\mathbf S_f|)^{-1}$ of the owned cells (the
+    /// reconstruction of a cell vector from face-normal components).
+    reconstruct: Vec<nalgebra::Matrix3<f64>>,
+}
+
 /// The flow effect: fields, old time levels, operators and solvers.
 pub struct Flow {
     /// Validated settings.
@@ -101,6 +131,9 @@ pub struct Flow {
     /// Implicit forcing towards a target velocity in some cells (the resolved
     /// particles' rigid motion, set by [`crate::coupling`]); `None` costs nothing.
     pub body_forcing: Option<BodyForcing>,
+    /// Variable density and viscosity (a free-surface flow); `None`: constant, nothing
+    /// allocated.
+    mixture: Option<Mixture>,
     u_old: Vec<Vec3>,
     u_old2: Option<Vec<Vec3>>,
     phi_old: Vec<f64>,
@@ -248,6 +281,7 @@ impl Flow {
             phi,
             divergence_source: vec![0.0; mesh.n_owned],
             body_forcing: None,
+            mixture: None,
             bcs,
             geom,
             lsq,
@@ -299,10 +333,10 @@ impl Flow {
         mesh.max(local)
     }
 
-    /// Kinetic energy $\sum_P \frac12\rho|\mathbf u_P|^2V_P$ [J] (collective).
+    /// Kinetic energy $\sum_P \frac12\rho_P|\mathbf u_P|^2V_P$ [J] (collective).
     pub fn kinetic_energy(&self, mesh: &Mesh) -> f64 {
         let local: f64 = (0..mesh.n_owned)
-            .map(|c| 0.5 * self.rho * self.u.values[c].norm_squared() * mesh.cell_volume[c])
+            .map(|c| 0.5 * self.density(c) * self.u.values[c].norm_squared() * mesh.cell_volume[c])
             .sum();
         mesh.sum(local)
     }
@@ -378,9 +412,142 @@ impl Flow {
     }
 
     /// $\rho\mathbf g\cdot\mathbf x$, the hydrostatic part taken out of [`Flow::p`] (the part of
-    /// gravity along periodic directions stays a body force: [`split_gravity`]).
+    /// gravity along periodic directions stays a body force: [`split_gravity`]); the
+    /// constant density's (a mixture's is per cell: [`Flow::pressure_field`]).
     pub fn hydrostatic(&self, x: &Vec3) -> f64 {
         self.rho * self.g_rgh.dot(x)
+    }
+
+    /// Density of local cell `c` [kg/m³] (the new time level's with a mixture).
+    pub fn density(&self, c: usize) -> f64 {
+        self.mixture.as_ref().map_or(self.rho, |m| m.rho[c])
+    }
+
+    /// Density on boundary face `k` (indexed like boundary values) [kg/m³].
+    fn boundary_density(&self, k: usize) -> f64 {
+        self.mixture
+            .as_ref()
+            .map_or(self.rho, |m| m.rho_boundary[k])
+    }
+
+    /// Sets the density and viscosity of the coming step (a free-surface flow): cell
+    /// densities `rho` (local cells, new time level), `rho_boundary` (boundary faces), the
+    /// step's face mass flux `mass_flux` [kg/s] and face viscosities `mu_f` [Pa s]. The
+    /// last step's densities become the old level. The first call also re-expresses the
+    /// initial pressure with the cell densities ($p_{rgh} = p - \rho\mathbf g\cdot\mathbf x$) and
+    /// builds the reconstruction operator. Outlet values of $p_{rgh}$ follow the boundary
+    /// density.
+    pub fn set_mixture(
+        &mut self,
+        mesh: &Mesh,
+        rho: Vec<f64>,
+        rho_boundary: Vec<f64>,
+        mass_flux: Vec<f64>,
+        mu_f: Vec<f64>,
+    ) {
+        match self.mixture.as_mut() {
+            Some(m) => {
+                m.rho_old = std::mem::replace(&mut m.rho, rho);
+                m.rho_boundary = rho_boundary;
+                m.mass_flux = mass_flux;
+            }
+            None => {
+                // p was built with the constant density: p_rgh = p - rho_c g.x instead.
+                for (c, v) in self.p.values.iter_mut().enumerate() {
+                    *v += (self.rho - rho[c]) * self.g_rgh.dot(&mesh.cell_centre[c]);
+                }
+                self.mixture = Some(Mixture {
+                    rho_old: rho.clone(),
+                    rho,
+                    rho_boundary,
+                    mass_flux,
+                    reconstruct: reconstruction_operator(mesh),
+                });
+            }
+        }
+        self.mu_f = mu_f;
+        for (i, patch) in mesh.patches.iter().enumerate() {
+            if !self.bcs.flux_fixed(i) {
+                for f in patch.faces() {
+                    let k = f - mesh.n_internal;
+                    self.p.boundary[k] = self.bcs.fixed_pressure[k]
+                        - self.boundary_density(k) * self.g_rgh.dot(&mesh.face_centre[f]);
+                }
+            }
+        }
+        self.update_pressure_boundary(mesh);
+    }
+
+    /// The face force per unit $(V/a_P)_f$ of a mixture,
+    /// $-(\mathbf g\cdot\mathbf x_f)(\rho_N-\rho_P)a_f - (p_N - p_P)a_f$ (plus the pressure's non-orthogonal part with `grad_p`), zero on
+    /// fixed-flux patches; the first part alone with `buoyancy_only`.
+    fn face_forces(&self, mesh: &Mesh, grad_p: Option<&[Vec3]>, buoyancy_only: bool) -> Vec<f64> {
+        let mx = self.mixture.as_ref().expect("face forces need a mixture");
+        let mut out = vec![0.0; mesh.n_faces()];
+        let mut fixed = vec![false; mesh.n_faces()];
+        for (i, patch) in mesh.patches.iter().enumerate() {
+            if self.bcs.flux_fixed(i) {
+                for f in patch.faces() {
+                    fixed[f] = true;
+                }
+            }
+        }
+        for (f, v) in out.iter_mut().enumerate() {
+            if fixed[f] {
+                continue;
+            }
+            let p = mesh.owner[f];
+            let a = self.geom.delta_coeff_area[f];
+            let (rho_n, p_n) = if f < mesh.n_internal {
+                let q = mesh.neighbour[f];
+                (mx.rho[q], self.p.values[q])
+            } else {
+                let k = f - mesh.n_internal;
+                (mx.rho_boundary[k], self.p.boundary[k])
+            };
+            *v = -self.g_rgh.dot(&mesh.face_centre[f]) * (rho_n - mx.rho[p]) * a;
+            if !buoyancy_only {
+                *v -= (p_n - self.p.values[p]) * a;
+                if let Some(g) = grad_p {
+                    let gf = if f < mesh.n_internal {
+                        let w = mesh.weight[f];
+                        w * g[p] + (1.0 - w) * g[mesh.neighbour[f]]
+                    } else {
+                        g[p]
+                    };
+                    *v -= self.geom.correction[f].dot(&gf);
+                }
+            }
+        }
+        out
+    }
+
+    /// The cell vectors of owned cells whose face-normal components times $|\mathbf S_f|$
+    /// are `face` (OpenFOAM's `fvc::reconstruct`): $(\sum_f\mathbf S_f\mathbf S_f^T/|\mathbf S_f|)^{-1}
+    /// \sum_f \mathbf S_f\,F_f/|\mathbf S_f|$, exact for a uniform vector.
+    fn reconstruct(&self, mesh: &Mesh, face: &[f64]) -> Vec<Vec3> {
+        let mx = self
+            .mixture
+            .as_ref()
+            .expect("reconstruction needs a mixture");
+        let mut sum = vec![Vec3::zeros(); mesh.n_owned];
+        for (f, &v) in face.iter().enumerate() {
+            if v == 0.0 {
+                continue;
+            }
+            let s = mesh.face_area[f];
+            let contribution = s * (v / s.norm());
+            if mesh.owner[f] < mesh.n_owned {
+                sum[mesh.owner[f]] += contribution;
+            }
+            if f < mesh.n_internal && mesh.neighbour[f] < mesh.n_owned {
+                sum[mesh.neighbour[f]] += contribution;
+            }
+        }
+        sum.iter()
+            .zip(&mx.reconstruct)
+            .map(|(b, m)| m * b)
+            .collect()
     }
 
     /// The part of gravity carried by the pressure ($p_{rgh}$), so that
@@ -400,10 +567,10 @@ impl Flow {
     pub fn pressure_field(&self, mesh: &Mesh) -> ScalarField {
         let mut p = self.p.clone();
         for (c, v) in p.values.iter_mut().enumerate() {
-            *v += self.hydrostatic(&mesh.cell_centre[c]);
+            *v += self.density(c) * self.g_rgh.dot(&mesh.cell_centre[c]);
         }
         for (k, v) in p.boundary.iter_mut().enumerate() {
-            *v += self.hydrostatic(&mesh.face_centre[mesh.n_internal + k]);
+            *v += self.boundary_density(k) * self.g_rgh.dot(&mesh.face_centre[mesh.n_internal + k]);
         }
         p
     }
@@ -437,11 +604,17 @@ impl Flow {
                 self.u_asm.assemble(mesh, &m)?;
             }
             if self.settings.momentum_predictor {
-                let grad_p = self.lsq_p.grad(mesh, &self.p);
+                // -grad p_rgh, or with a mixture the reconstructed face forces (buoyancy
+                // and pressure, as the correctors balance them).
+                let force: Vec<Vec3> = if self.mixture.is_some() {
+                    self.reconstruct(mesh, &self.face_forces(mesh, None, false))
+                } else {
+                    self.lsq_p.grad(mesh, &self.p).iter().map(|g| -g).collect()
+                };
                 let t0 = std::time::Instant::now();
                 for k in 0..3 {
                     let rhs: Vec<f64> = (0..mesh.n_owned)
-                        .map(|c| sources[k][c] - grad_p[c][k] * mesh.cell_volume[c])
+                        .map(|c| sources[k][c] + force[c][k] * mesh.cell_volume[c])
                         .collect();
                     self.b.copy_from_local(&rhs)?;
                     let comp: Vec<f64> =
@@ -598,16 +771,20 @@ impl Flow {
             &self.u.component(0, comp_bcs.to_vec()),
         );
         m.source.iter_mut().for_each(|x| *x = 0.0);
-        let mass_flux: Vec<f64> = self.phi.iter().map(|f| self.rho * f).collect();
+        let mass_flux: std::borrow::Cow<[f64]> = match &self.mixture {
+            Some(mx) => std::borrow::Cow::Borrowed(&mx.mass_flux),
+            None => std::borrow::Cow::Owned(self.phi.iter().map(|f| self.rho * f).collect()),
+        };
         convection::add_interior(mesh, &mass_flux, self.settings.convection, &mut m);
         let old2 = self.u_old2.as_ref().unwrap_or(&self.u_old);
+        let rho_old = |c: usize| self.mixture.as_ref().map_or(self.rho, |m| m.rho_old[c]);
         let mut sources: [Vec<f64>; 3] = Default::default();
         for (k, src) in sources.iter_mut().enumerate() {
             *src = (0..mesh.n_owned)
                 .map(|c| {
                     let v = mesh.cell_volume[c];
-                    self.rho * v / dt * (a1 * self.u_old[c][k] + a2 * old2[c][k])
-                        + self.rho * self.g_body[k] * v
+                    rho_old(c) * v / dt * (a1 * self.u_old[c][k] + a2 * old2[c][k])
+                        + self.density(c) * self.g_body[k] * v
                 })
                 .collect();
         }
@@ -660,7 +837,7 @@ impl Flow {
             }
         }
         for c in 0..mesh.n_owned {
-            m.diag[c] += a0 * self.rho * mesh.cell_volume[c] / dt;
+            m.diag[c] += a0 * self.density(c) * mesh.cell_volume[c] / dt;
         }
         if let Some(bf) = &self.body_forcing {
             for (j, ((&c, &chi), target)) in
@@ -731,8 +908,11 @@ impl Flow {
             let d1 = self.phi_old[f] - interp(&self.u_old);
             let d2 = phi_old2[f] - interp(old2);
             let coupling = 1.0 - (d1.abs() / (self.phi_old[f].abs() + 1e-300)).min(1.0);
-            phi_star[f] =
-                interp(&hbya) + coupling * self.rho / dt * r_au_f[f] * (a1 * d1 + a2 * d2);
+            let rho_r_au = match &self.mixture {
+                Some(mx) => w * mx.rho[p] * r_au[p] + (1.0 - w) * mx.rho[q] * r_au[q],
+                None => self.rho * r_au_f[f],
+            };
+            phi_star[f] = interp(&hbya) + coupling * rho_r_au / dt * (a1 * d1 + a2 * d2);
         }
         if let Some(skew) = &self.skew {
             // Gradient correction from the point on PN to the face centroid.
@@ -756,6 +936,13 @@ impl Flow {
                 } else {
                     hbya[mesh.owner[f]].dot(&mesh.face_area[f])
                 };
+            }
+        }
+        if self.mixture.is_some() {
+            // The buoyancy flux -(g.x_f) snGrad(rho) |S_f| (V/a_P)_f.
+            let buoyancy = self.face_forces(mesh, None, true);
+            for (f, b) in buoyancy.iter().enumerate() {
+                phi_star[f] += r_au_f[f] * b;
             }
         }
 
@@ -843,10 +1030,19 @@ impl Flow {
             self.phi[f] = phi_star[f] - flux;
         }
 
-        // Cell velocity.
-        let gp = self.lsq_p.grad(mesh, &self.p);
-        for c in 0..mesh.n_owned {
-            self.u.values[c] = hbya[c] - r_au[c] * gp[c];
+        // Cell velocity: -grad p, or with a mixture the reconstructed face forces.
+        if self.mixture.is_some() {
+            let non_orthogonal = self.settings.non_orthogonal_correctors > 0;
+            let forces = self.face_forces(mesh, non_orthogonal.then_some(&grad_p[..]), false);
+            let force = self.reconstruct(mesh, &forces);
+            for c in 0..mesh.n_owned {
+                self.u.values[c] = hbya[c] + r_au[c] * force[c];
+            }
+        } else {
+            let gp = self.lsq_p.grad(mesh, &self.p);
+            for c in 0..mesh.n_owned {
+                self.u.values[c] = hbya[c] - r_au[c] * gp[c];
+            }
         }
         self.u.exchange(mesh);
         self.bcs
@@ -906,6 +1102,24 @@ impl Flow {
     pub fn steps(&self) -> usize {
         self.steps
     }
+}
+
+/// $(\sum_f\mathbf S_f\mathbf S_f^T/|\mathbf S_f|)^{-1}$ of every owned cell.
+fn reconstruction_operator(mesh: &Mesh) -> Vec<nalgebra::Matrix3<f64>> {
+    let mut m = vec![nalgebra::Matrix3::zeros(); mesh.n_owned];
+    for f in 0..mesh.n_faces() {
+        let s = mesh.face_area[f];
+        let t = s * s.transpose() / s.norm();
+        if mesh.owner[f] < mesh.n_owned {
+            m[mesh.owner[f]] += t;
+        }
+        if f < mesh.n_internal && mesh.neighbour[f] < mesh.n_owned {
+            m[mesh.neighbour[f]] += t;
+        }
+    }
+    m.into_iter()
+        .map(|a| a.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros))
+        .collect()
 }
 
 /// Face flux of a cell velocity field: linear interpolation, boundary values.

@@ -9,6 +9,8 @@
 //!   Zalesak/MULES), conservative to round-off and bounded without clipping;
 //! - [`plic`]: the interface plane of a cut cell (exact volume, cut polygon area and
 //!   centroid), the start of the curvature and level-set stages;
+//! - [`two_phase`]: the free-surface flow: $\alpha$ moved by the flow, the mixture's
+//!   density, viscosity and mass flux handed to [`crate::flow`];
 //! - [`kinematic`]: runs the transport in a prescribed divergence-free velocity (the
 //!   classic advection tests), reporting volume conservation, bounds and shape error.
 //!
@@ -17,4 +19,5 @@
 pub mod init;
 pub mod kinematic;
 pub mod plic;
+pub mod two_phase;
 pub mod vof;

@@ -1,0 +1,529 @@
+//! A free-surface flow (paper section 2, Eqs. 1–2 with $\rho$ and $\mu$ from the liquid
+//! fraction): the liquid volume fraction $\alpha$ transported by the flow's face flux
+//! ([`super::vof`]), the mixture
+//! $$ \rho = \alpha\rho_l + (1-\alpha)\rho_g,\qquad \mu = \alpha\mu_l + (1-\alpha)\mu_g $$
+//! (with $\alpha$ limited to $[0, 1]$ for the properties, as interFoam does), and the mass
+//! flux of the step from the same liquid flux that moved $\alpha$,
+//! $(\rho\phi)_f = \rho_g\phi_f + (\rho_l-\rho_g)F_f$, so that mass and momentum are
+//! convected consistently ([`crate::flow::Mixture`]). The stage order of a step is in
+//! [`crate::step::advance_free_surface`]: interface with $\phi^n$, then the flow with the
+//! new density.
+//!
+//! The run reports what the issue asks of every free-surface case: bounds of $\alpha$,
+//! liquid volume change per step (against what left through the boundary), and the
+//! front position against a published curve when the case gives one
+//! (`[free_surface.front]`).
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use mpi::topology::{Communicator, SimpleCommunicator};
+
+use super::vof::{liquid_volume, AdvectionReport, VofAdvection};
+use crate::case::{Case, FrontSection};
+use crate::fields::{BoundaryCondition, ScalarField};
+use crate::flow::Flow;
+use crate::io::xdmf::XdmfWriter;
+use crate::io::Summary;
+use crate::mesh::{Mesh, Vec3};
+use crate::simulation::{RunOptions, SimError};
+
+/// The two phases' properties.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Phases {
+    /// Liquid density [kg/m³].
+    pub rho_l: f64,
+    /// Gas density [kg/m³].
+    pub rho_g: f64,
+    /// Liquid viscosity [Pa s].
+    pub mu_l: f64,
+    /// Gas viscosity [Pa s].
+    pub mu_g: f64,
+}
+
+/// The interface of a free-surface flow: $\alpha$ and its transport.
+pub struct FreeSurface {
+    /// Liquid volume fraction (local cells, boundary values).
+    pub alpha: ScalarField,
+    /// Its transport.
+    pub scheme: VofAdvection,
+    /// Phase properties.
+    pub phases: Phases,
+}
+
+fn limited(a: f64) -> f64 {
+    a.clamp(0.0, 1.0)
+}
+
+impl FreeSurface {
+    /// $\alpha$ from the case's level set; walls zero-gradient, outlets (open boundaries)
+    /// let only gas in (OpenFOAM's `inletOutlet` with 0).
+    pub fn new(mesh: &Mesh, case: &Case, flow: &Flow) -> Result<FreeSurface, SimError> {
+        let fs = case
+            .free_surface
+            .as_ref()
+            .ok_or_else(|| SimError::Input("no [free_surface] section".into()))?;
+        let (rho_g, mu_g) = fs
+            .gas
+            .ok_or_else(|| SimError::Input("no [free_surface.gas] section".into()))?;
+        let settings = &flow.settings;
+        let bcs: Vec<BoundaryCondition> = (0..mesh.patches.len())
+            .map(|i| {
+                if flow.bcs.flux_fixed(i) {
+                    BoundaryCondition::ZeroGradient
+                } else {
+                    BoundaryCondition::FixedValue
+                }
+            })
+            .collect();
+        let mut alpha = ScalarField::new("alpha", mesh, bcs);
+        alpha.values = super::init::volume_fraction(mesh, &fs.initial, fs.initial_depth);
+        alpha.update_boundary(mesh);
+        let scheme =
+            VofAdvection::new(mesh, fs.compression, fs.time_scheme).map_err(SimError::Input)?;
+        Ok(FreeSurface {
+            alpha,
+            scheme,
+            phases: Phases {
+                rho_l: settings.density,
+                rho_g,
+                mu_l: settings.viscosity,
+                mu_g,
+            },
+        })
+    }
+
+    /// Moves $\alpha$ with the face flux `phi` over `dt`; returns the face liquid flux.
+    pub fn advect(&mut self, mesh: &Mesh, phi: &[f64], dt: f64) -> (Vec<f64>, AdvectionReport) {
+        self.scheme.advance(mesh, &mut self.alpha, phi, dt)
+    }
+
+    /// Hands the flow the mixture of the current $\alpha$: cell and boundary densities, the
+    /// mass flux $\rho_g\phi + (\rho_l-\rho_g)F$ from the volume flux `phi` and the liquid flux
+    /// `liquid_flux` of the step, and the face viscosities.
+    pub fn update_mixture(&self, mesh: &Mesh, flow: &mut Flow, phi: &[f64], liquid_flux: &[f64]) {
+        let ph = self.phases;
+        let a = &self.alpha;
+        let rho: Vec<f64> = a
+            .values
+            .iter()
+            .map(|&x| ph.rho_g + (ph.rho_l - ph.rho_g) * limited(x))
+            .collect();
+        let rho_b: Vec<f64> = a
+            .boundary
+            .iter()
+            .map(|&x| ph.rho_g + (ph.rho_l - ph.rho_g) * limited(x))
+            .collect();
+        let mass: Vec<f64> = phi
+            .iter()
+            .zip(liquid_flux)
+            .map(|(p, fl)| ph.rho_g * p + (ph.rho_l - ph.rho_g) * fl)
+            .collect();
+        let mu_f: Vec<f64> = (0..mesh.n_faces())
+            .map(|f| {
+                let af = if f < mesh.n_internal {
+                    let w = mesh.weight[f];
+                    w * a.values[mesh.owner[f]] + (1.0 - w) * a.values[mesh.neighbour[f]]
+                } else {
+                    a.boundary[f - mesh.n_internal]
+                };
+                ph.mu_g + (ph.mu_l - ph.mu_g) * limited(af)
+            })
+            .collect();
+        flow.set_mixture(mesh, rho, rho_b, mass, mu_f);
+    }
+}
+
+/// The front $X = \max\{(\mathbf C_P-\mathbf x_0)\cdot\hat{\mathbf e} : \alpha_P\ge\frac12\}$ over all
+/// ranks (`-inf` without liquid).
+fn front_position(mesh: &Mesh, alpha: &[f64], front: &FrontSection) -> f64 {
+    let e = Vec3::from(front.direction).normalize();
+    let x0 = Vec3::from(front.origin);
+    let local = (0..mesh.n_owned)
+        .filter(|&c| alpha[c] >= 0.5)
+        .map(|c| (mesh.cell_centre[c] - x0).dot(&e))
+        .fold(f64::NEG_INFINITY, f64::max);
+    mesh.max(local)
+}
+
+/// The front's deviation from a reference curve, in the reference's units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrontDeviation {
+    /// RMS of $Z - Z_{ref}$ at the reference times inside the run.
+    pub rms: f64,
+    /// Largest $|Z - Z_{ref}|$.
+    pub max: f64,
+    /// Reference points compared.
+    pub points: usize,
+}
+
+/// $X$ of the recorded front `(t, X)` at time `t` (linear between steps), `None` outside.
+fn front_at(history: &[(f64, f64)], t: f64) -> Option<f64> {
+    let i = history
+        .windows(2)
+        .position(|w| w[0].0 <= t && t <= w[1].0)?;
+    let ((t0, x0), (t1, x1)) = (history[i], history[i + 1]);
+    Some(if t1 > t0 {
+        x0 + (x1 - x0) * (t - t0) / (t1 - t0)
+    } else {
+        x1
+    })
+}
+
+/// RMS and largest $|Z(T - \Delta T) - Z_{ref}(T)|$ of the recorded front at the reference
+/// times (those inside the run); `None` without any.
+pub fn front_deviation(
+    history: &[(f64, f64)],
+    front: &FrontSection,
+    shift: f64,
+) -> Option<FrontDeviation> {
+    let (ls, ts) = (
+        front.length_scale.unwrap_or(1.0),
+        front.time_scale.unwrap_or(1.0),
+    );
+    let (mut sum2, mut worst, mut n) = (0.0, 0.0f64, 0usize);
+    for (&tr, &zr) in front.reference_time.iter().zip(&front.reference_position) {
+        let Some(x) = front_at(history, (tr - shift) * ts) else {
+            continue;
+        };
+        let d = x / ls - zr;
+        sum2 += d * d;
+        worst = worst.max(d.abs());
+        n += 1;
+    }
+    (n > 0).then(|| FrontDeviation {
+        rms: (sum2 / n as f64).sqrt(),
+        max: worst,
+        points: n,
+    })
+}
+
+/// The shift $\Delta T\in[-1, 1]$ (steps of $10^{-3}$) that minimises the RMS deviation over
+/// the reference points the unshifted curve covers, and the deviation with it.
+pub fn best_time_shift(
+    history: &[(f64, f64)],
+    front: &FrontSection,
+) -> Option<(f64, FrontDeviation)> {
+    let all = front_deviation(history, front, 0.0)?.points;
+    (-1000..=1000)
+        .map(|k| f64::from(k) * 1e-3)
+        .filter_map(|s| {
+            front_deviation(history, front, s)
+                .filter(|d| d.points == all)
+                .map(|d| (s, d))
+        })
+        .min_by(|a, b| a.1.rms.total_cmp(&b.1.rms))
+}
+
+/// Runs a free-surface flow case.
+pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<Summary, SimError> {
+    let rank = comm.rank();
+    let settings = case
+        .flow
+        .clone()
+        .ok_or_else(|| SimError::Input("no [flow] section".into()))?;
+    let fs_settings = case
+        .free_surface
+        .as_ref()
+        .ok_or_else(|| SimError::Input("no [free_surface] section".into()))?;
+    let (mesh, quality, mut timers, started) = crate::simulation::start_run(case, comm)?;
+    crate::simulation::configure_flow_solvers(case)?;
+    let (mut flow, mut fs) = {
+        let _t = timers.scope("setup");
+        let flow = Flow::new(&mesh, case)?;
+        let fs = FreeSurface::new(&mesh, case, &flow)?;
+        (flow, fs)
+    };
+    let v0 = liquid_volume(&mesh, &fs.alpha.values);
+    if v0 <= 0.0 {
+        return Err(SimError::Input(format!(
+            "{}: free_surface.initial puts no liquid in the mesh",
+            case.path.display()
+        )));
+    }
+    {
+        // The first step's old density and the pressure's hydrostatic part (the mass
+        // flux is replaced by the first step's).
+        let phi = flow.phi.clone();
+        let liquid: Vec<f64> = (0..mesh.n_faces()).map(|_| 0.0).collect();
+        fs.update_mixture(&mesh, &mut flow, &phi, &liquid);
+    }
+    crate::log0!(
+        rank,
+        "meniscus: free-surface flow on {} cells, {} rank(s); liquid volume {v0:.6e} m3, density ratio {}",
+        mesh.n_global,
+        mesh.size(),
+        fs.phases.rho_l / fs.phases.rho_g
+    );
+
+    let out = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| crate::simulation::default_out_dir(&case.path));
+    crate::simulation::create_out(&out, comm)?;
+    let write_fields = opts.write_fields.unwrap_or(case.file.output.fields);
+    let mut writer = if write_fields {
+        Some(XdmfWriter::create(&mesh, &out, "fields")?)
+    } else {
+        None
+    };
+    let write = |w: &mut Option<XdmfWriter>,
+                 flow: &Flow,
+                 alpha: &ScalarField,
+                 t: f64|
+     -> Result<(), SimError> {
+        if let Some(w) = w.as_mut() {
+            let u = flow.u.values[..mesh.n_owned].to_vec();
+            let p = flow.pressure(&mesh);
+            w.write(
+                t,
+                &[
+                    ("alpha", alpha.owned(&mesh)),
+                    ("p", &p),
+                    ("p_rgh", flow.p.owned(&mesh)),
+                ],
+                &[("U", &u)],
+            )?;
+        }
+        Ok(())
+    };
+    write(&mut writer, &flow, &fs.alpha, 0.0)?;
+    let mut last_written = 0.0;
+
+    let interval = settings.write_interval.unwrap_or(settings.end_time);
+    let mut next_write = interval.min(settings.end_time);
+    let (mut t, mut dt) = (0.0f64, settings.dt);
+    let (mut max_co, mut max_cont, mut max_change) = (0.0f64, 0.0f64, 0.0f64);
+    let (mut amin, mut amax) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut p_its, mut p_solves) = (0i64, 0usize);
+    let front = fs_settings.front.clone();
+    let mut history: Vec<(f64, f64)> = Vec::new();
+    if let Some(fr) = &front {
+        history.push((0.0, front_position(&mesh, &fs.alpha.values, fr)));
+    }
+    let mut last_good = (
+        flow.u.values.clone(),
+        flow.p.values.clone(),
+        fs.alpha.values.clone(),
+    );
+    let loop_start = Instant::now();
+    let mut last_log = Instant::now();
+    while t < settings.end_time * (1.0 - 1e-12) {
+        let step = crate::step::choose_dt(&flow, &mesh, &settings, dt, next_write - t);
+        let result =
+            crate::step::advance_free_surface(&mut flow, &mut fs, &mesh, step.dt, &mut timers)
+                .and_then(|(r, a)| {
+                    if r.continuity > settings.max_continuity_error {
+                        let (cell, element_tag, centre) = flow.worst_divergence(&mesh);
+                        return Err(SimError::Constraint {
+                            step: flow.steps(),
+                            time: t + step.dt,
+                            constraint: "continuity error".into(),
+                            value: r.continuity,
+                            limit: settings.max_continuity_error,
+                            cell,
+                            element_tag,
+                            centre,
+                        });
+                    }
+                    check_alpha(&mesh, &fs.alpha, &a, flow.steps())?;
+                    Ok((r, a))
+                });
+        let (report, adv) = match result {
+            Ok(r) => r,
+            Err(e) => {
+                flow.u.values = last_good.0;
+                flow.p.values = last_good.1;
+                fs.alpha.values = last_good.2;
+                if t > last_written {
+                    let _ = write(&mut writer, &flow, &fs.alpha, t);
+                }
+                crate::log0!(
+                    rank,
+                    "meniscus: run stopped; the last good fields (t = {t:.6e}) are in {}",
+                    out.display()
+                );
+                return Err(e);
+            }
+        };
+        t += step.dt;
+        if settings.max_courant.is_some() {
+            dt = step.target;
+        }
+        max_co = max_co.max(report.courant.max(adv.courant));
+        max_cont = max_cont.max(report.continuity);
+        amin = amin.min(adv.min);
+        amax = amax.max(adv.max);
+        let change = (adv.volume_after - adv.volume_before + adv.boundary_outflow).abs() / v0;
+        max_change = max_change.max(change);
+        p_its += report.p_iterations as i64;
+        p_solves += report.p_solves;
+        if let Some(fr) = &front {
+            history.push((t, front_position(&mesh, &fs.alpha.values, fr)));
+        }
+        if opts.progress
+            && (last_log.elapsed().as_secs_f64() > 2.0 || t >= settings.end_time * (1.0 - 1e-12))
+        {
+            crate::log0!(
+                rank,
+                "step {:>6}  t = {t:.5e}  dt = {:.3e} ({})  Co = {:.3}  continuity = {:.2e}  alpha in [{:.2e}, 1 + {:.2e}]  volume change {:.1e}  its p {}",
+                flow.steps(),
+                step.dt,
+                step.why.name(),
+                report.courant,
+                report.continuity,
+                adv.min,
+                adv.max - 1.0,
+                change,
+                report.p_iterations
+            );
+            last_log = Instant::now();
+        }
+        if t >= next_write * (1.0 - 1e-12) {
+            let _t = timers.scope("output");
+            write(&mut writer, &flow, &fs.alpha, t)?;
+            last_written = t;
+            next_write = (next_write + interval).min(settings.end_time);
+        }
+        last_good.0.clone_from(&flow.u.values);
+        last_good.1.clone_from(&flow.p.values);
+        last_good.2.clone_from(&fs.alpha.values);
+    }
+    let loop_s = loop_start.elapsed().as_secs_f64();
+    let steps = flow.steps();
+
+    let mut metrics = crate::simulation::time_loop_metrics(&mesh, steps, t, loop_s, max_co);
+    metrics.insert("max_continuity_error".to_string(), max_cont);
+    metrics.insert("liquid_volume".to_string(), v0);
+    metrics.insert("volume_change_per_step".to_string(), max_change);
+    metrics.insert("alpha_min".to_string(), amin);
+    metrics.insert("alpha_max".to_string(), amax);
+    metrics.insert("kinetic_energy".to_string(), flow.kinetic_energy(&mesh));
+    metrics.insert(
+        "p_iterations_per_solve".to_string(),
+        p_its as f64 / p_solves.max(1) as f64,
+    );
+    metrics.insert(
+        "h".to_string(),
+        (quality.volume / mesh.n_global as f64).cbrt(),
+    );
+    metrics.insert("dt".to_string(), settings.dt);
+    if let Some(fr) = &front {
+        let last = history.last().map_or(f64::NAN, |h| h.1);
+        metrics.insert(
+            "front_position".to_string(),
+            last / fr.length_scale.unwrap_or(1.0),
+        );
+        if let Some(d) = front_deviation(&history, fr, 0.0) {
+            metrics.insert("front_rms_error".to_string(), d.rms);
+            metrics.insert("front_max_error".to_string(), d.max);
+            metrics.insert("front_points".to_string(), d.points as f64);
+            let mut judged = d.rms;
+            if fr.fit_time_shift {
+                if let Some((shift, ds)) = best_time_shift(&history, fr) {
+                    metrics.insert("front_time_shift".to_string(), shift);
+                    metrics.insert("front_shifted_rms_error".to_string(), ds.rms);
+                    metrics.insert("front_shifted_max_error".to_string(), ds.max);
+                    judged = ds.rms;
+                }
+            }
+            if let Some(tol) = fr.tolerance {
+                metrics.insert("front_pass".to_string(), f64::from(u8::from(judged <= tol)));
+            }
+        }
+        if rank == 0 {
+            write_front(&out, &history, fr)?;
+        }
+    }
+    let solvers = BTreeMap::from([
+        ("U".to_string(), crate::simulation::solver_name("U_")),
+        ("p".to_string(), crate::simulation::solver_name("p_")),
+    ]);
+    let summary =
+        crate::simulation::summarise(case, &mesh, started, metrics, &timers, solvers, &quality);
+    drop(writer);
+    crate::simulation::write_summary(&summary, &out, rank)?;
+    Ok(summary)
+}
+
+/// `front.csv`: t [s], X [m], and the scaled T, Z.
+fn write_front(
+    out: &std::path::Path,
+    history: &[(f64, f64)],
+    fr: &FrontSection,
+) -> Result<(), SimError> {
+    let (ls, ts) = (fr.length_scale.unwrap_or(1.0), fr.time_scale.unwrap_or(1.0));
+    let mut text = String::from("# liquid front (cell centres with alpha >= 0.5)\nt,X,T,Z\n");
+    for (t, x) in history {
+        text.push_str(&format!("{t:.6e},{x:.6e},{:.6e},{:.6e}\n", t / ts, x / ls));
+    }
+    let path = out.join("front.csv");
+    std::fs::write(&path, text).map_err(|source| SimError::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// A non-finite $\alpha$ stops the run naming the cell.
+fn check_alpha(
+    mesh: &Mesh,
+    alpha: &ScalarField,
+    a: &AdvectionReport,
+    step: usize,
+) -> Result<(), SimError> {
+    if a.min.is_finite() && a.max.is_finite() {
+        return Ok(());
+    }
+    let bad = (0..mesh.n_owned)
+        .find(|&c| !alpha.values[c].is_finite())
+        .unwrap_or(0);
+    Err(SimError::NonFinite {
+        stage: format!("free-surface advection, step {step}"),
+        field: "alpha".into(),
+        cell: mesh.global_id(bad),
+        element_tag: mesh.element_tag.get(bad).copied().unwrap_or(0),
+        centre: mesh.cell_centre[bad],
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn section(t: Vec<f64>, z: Vec<f64>) -> FrontSection {
+        FrontSection {
+            direction: [1.0, 0.0, 0.0],
+            origin: [0.0; 3],
+            length_scale: Some(2.0),
+            time_scale: Some(0.5),
+            reference_time: t,
+            reference_position: z,
+            fit_time_shift: true,
+            tolerance: None,
+        }
+    }
+
+    /// A front X = 2 (1 + T) (scales 2 m, 0.5 s) against a reference that lags it by
+    /// 0.2 in T: raw RMS 0.2, the fitted shift 0.2 and nothing left after it; points
+    /// outside the run are left out.
+    #[test]
+    fn the_fitted_time_shift_recovers_a_lag() {
+        let history: Vec<(f64, f64)> = (0..=300)
+            .map(|k| {
+                let t = f64::from(k) * 0.01 * 0.5;
+                (t, 2.0 * (1.0 + t / 0.5))
+            })
+            .collect();
+        let t = vec![0.5, 1.0, 1.5, 2.0, 2.5, 9.0];
+        let z: Vec<f64> = t.iter().map(|&x: &f64| 1.0 + (x - 0.2)).collect();
+        let fr = section(t, z);
+        let raw = front_deviation(&history, &fr, 0.0).unwrap();
+        assert_eq!(raw.points, 5);
+        assert!((raw.rms - 0.2).abs() < 1e-12 && (raw.max - 0.2).abs() < 1e-12);
+        let (shift, after) = best_time_shift(&history, &fr).unwrap();
+        assert!((shift - 0.2).abs() < 1e-9, "shift {shift}");
+        assert!(after.rms < 1e-9, "{after:?}");
+        // No reference point inside the run: nothing to report.
+        assert!(front_deviation(&history, &section(vec![9.0], vec![1.0]), 0.0).is_none());
+    }
+}

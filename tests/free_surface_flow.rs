@@ -1,0 +1,190 @@
+//! The free-surface flow (issue 6), at test size: the liquid fraction moved by the flow
+//! solver with the mixture's density and viscosity (density ratio 1000, gravity in p_rgh).
+//! - still water under air stays at rest (balanced buoyancy and pressure forces);
+//! - the Martin & Moyce column at 8 cells per width: bounded within 1e-9 without
+//!   clipping, liquid volume to 1e-10 per step, the front against the published table
+//!   (the full comparison, with interFoam beside it, is `ci/bench_dambreak.sh`);
+//! - 1 and 2 ranks agree to solver tolerance;
+//! - bad input names the key.
+mod common;
+use common::*;
+
+const STILL: &str = "cases/dambreak/still_tank.toml";
+const COLUMN: &str = "cases/dambreak/martin_moyce.toml";
+
+fn assert_bounded_and_conservative(s: &serde_json::Value) {
+    let (lo, hi) = (metric(s, "alpha_min"), metric(s, "alpha_max"));
+    assert!(lo >= -1e-9 && hi <= 1.0 + 1e-9, "alpha in [{lo}, {hi}]");
+    let dv = metric(s, "volume_change_per_step");
+    assert!(dv <= 1e-10, "volume change per step {dv}");
+}
+
+/// A case file in the test folder with the meshes' path made absolute and `edit` applied.
+fn edited(
+    case: &str,
+    dir: &std::path::Path,
+    name: &str,
+    edit: impl Fn(String) -> String,
+) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(root().join(case))
+        .unwrap()
+        .replace("../../meshes/", &format!("{}/", s(&root().join("meshes"))));
+    let path = dir.join(name);
+    std::fs::write(&path, edit(text)).unwrap();
+    path
+}
+
+/// Goal: a flat water surface under air (density ratio 1000) in a closed tank stays at
+/// rest for 100 steps: kinetic energy below 1e-18 J (measured 1e-26 J; a cell source
+/// rho g against a face pressure gradient would drive mm/s currents at the interface).
+#[test]
+fn still_water_under_air_stays_at_rest() {
+    let d = tmpdir("still-tank");
+    let s = run_ok(
+        &meniscus(&["run", STILL, "--no-fields", "--out", s(&d)]),
+        &d,
+    );
+    assert_bounded_and_conservative(&s);
+    let ke = metric(&s, "kinetic_energy");
+    assert!(ke < 1e-18, "kinetic energy {ke} J");
+    assert_eq!(metric(&s, "steps"), 100.0);
+}
+
+/// Goal: the Martin & Moyce column (n^2 = 2) at 8 cells per column width to T = 3.5:
+/// bounded, conservative, and the front within 0.1 a RMS of Table 2 after the fitted
+/// shift of the time origin (measured: 0.059 a after a shift of 0.16; raw 0.21 a, the
+/// experiment lagging as interFoam's run on the same mesh shows too).
+#[test]
+fn martin_moyce_column_front() {
+    let d = tmpdir("martin-moyce-8");
+    let s = run_ok(
+        &meniscus(&[
+            "run",
+            COLUMN,
+            "--param",
+            "N=8",
+            "--no-fields",
+            "--out",
+            s(&d),
+        ]),
+        &d,
+    );
+    assert_bounded_and_conservative(&s);
+    assert!(metric(&s, "max_continuity_error") < 1e-8);
+    assert_eq!(metric(&s, "front_points"), 15.0);
+    let shifted = metric(&s, "front_shifted_rms_error");
+    assert!(shifted <= 0.1, "shifted front RMS {shifted} a");
+    assert_eq!(metric(&s, "front_pass"), 1.0);
+    let shift = metric(&s, "front_time_shift");
+    assert!((0.0..0.4).contains(&shift), "time shift {shift}");
+    // The raw deviation is reported, and bounded: the simulated front leads the
+    // experiment by about 0.2-0.3 a, it does not run away.
+    let raw = metric(&s, "front_rms_error");
+    assert!(raw < 0.4, "raw front RMS {raw} a");
+    assert!(d.join("front.csv").exists());
+}
+
+/// Goal: 1 and 2 ranks agree to solver tolerance (every corrector to -p_ksp_rtol: the
+/// looser relative tolerance of the non-final correctors is taken out, since it stops
+/// the two decompositions' iterations at different points): same steps and front,
+/// kinetic energy to 1e-8 relative (measured 5e-14).
+#[test]
+fn dam_break_one_and_two_ranks_agree() {
+    let d = tmpdir("martin-moyce-ranks");
+    let case = edited(COLUMN, &d, "column.toml", |t| {
+        t.replace("pressure_relative_tolerance = 0.05", "")
+    });
+    let (o1, o2) = (d.join("np1"), d.join("np2"));
+    let args = |o: &std::path::Path| {
+        vec![
+            "run".to_string(),
+            s(&case).to_string(),
+            "--param".into(),
+            "N=8".into(),
+            "--no-fields".into(),
+            "--out".into(),
+            s(o).to_string(),
+        ]
+    };
+    let (a1, a2) = (args(&o1), args(&o2));
+    let s1 = run_ok(
+        &meniscus(&a1.iter().map(String::as_str).collect::<Vec<_>>()),
+        &o1,
+    );
+    let s2 = run_ok(
+        &mpirun(2, &a2.iter().map(String::as_str).collect::<Vec<_>>()),
+        &o2,
+    );
+    assert_eq!(s2["ranks"].as_u64(), Some(2));
+    assert_eq!(metric(&s1, "steps"), metric(&s2, "steps"));
+    assert_eq!(
+        metric(&s1, "front_rms_error"),
+        metric(&s2, "front_rms_error")
+    );
+    let (k1, k2) = (metric(&s1, "kinetic_energy"), metric(&s2, "kinetic_energy"));
+    assert!((k1 - k2).abs() <= 1e-8 * k1, "{k1} vs {k2}");
+    assert_bounded_and_conservative(&s2);
+}
+
+/// Goal: a bad free-surface flow case is refused naming the key, before anything is
+/// written.
+#[test]
+fn free_surface_flow_bad_input_names_the_key() {
+    let d = tmpdir("free-surface-flow-bad");
+    type Edit = fn(String) -> String;
+    let cases: [(&str, Edit, &str); 6] = [
+        (
+            "no gas",
+            |t| {
+                t.replace(
+                    "[free_surface.gas]\ndensity = 1.0\nviscosity = 1.8e-5\n",
+                    "",
+                )
+            },
+            "free_surface.gas",
+        ),
+        (
+            "bdf2",
+            |t| t.replace("convection = \"linear_upwind\"", "time_scheme = \"bdf2\""),
+            "flow.time_scheme",
+        ),
+        (
+            "courant",
+            |t| t.replace("max_courant = 0.5", "max_courant = 2.0"),
+            "time.max_courant",
+        ),
+        (
+            "gas density",
+            |t| t.replace("density = 1.0\n", "density = -1.0\n"),
+            "free_surface.gas.density",
+        ),
+        (
+            "front lengths",
+            |t| t.replace("reference_position = [1.11, ", "reference_position = ["),
+            "free_surface.front.reference_position",
+        ),
+        (
+            "no liquid",
+            |t| t.replace("initial = \"0.5 *", "initial = \"-1 + 0 *"),
+            "no liquid",
+        ),
+    ];
+    for (k, (what, edit, key)) in cases.iter().enumerate() {
+        let base = edited(COLUMN, &d, "base.toml", |t| t);
+        let case = edited(COLUMN, &d, &format!("bad{k}.toml"), edit);
+        assert_ne!(
+            std::fs::read_to_string(&case).unwrap(),
+            std::fs::read_to_string(&base).unwrap(),
+            "{what}: the edit did not change the file"
+        );
+        let out_dir = d.join(format!("out{k}"));
+        let out = meniscus(&["run", s(&case), "--out", s(&out_dir)]);
+        assert!(!out.status.success(), "{what}: ran");
+        let err = stderr(&out);
+        assert!(err.contains(key), "{what}: {err}");
+        assert!(
+            !out_dir.join("summary.json").exists(),
+            "{what}: wrote a summary"
+        );
+    }
+}
