@@ -30,6 +30,8 @@ pub enum DtReason {
     MaxDt,
     /// Shortened to land on an output time or the end.
     Output,
+    /// The capillary limit (Eqs. 47–49).
+    Capillary,
 }
 
 impl DtReason {
@@ -41,6 +43,7 @@ impl DtReason {
             DtReason::Growth => "growth limit",
             DtReason::MaxDt => "max_dt",
             DtReason::Output => "output time",
+            DtReason::Capillary => "capillary",
         }
     }
 }
@@ -71,6 +74,78 @@ pub fn choose_dt(
         max_dt: settings.max_dt,
     };
     choose_dt_with(&limits, || flow.courant(mesh, last_dt), last_dt, until)
+}
+
+/// The capillary time-step limit of a free surface with surface tension (paper
+/// Eqs. 47–49): $\Delta t_\sigma = \sqrt{\rho_{avg}\Delta x^3/(2\pi\sigma)}$ (Brackbill et al.'s
+/// explicit surface tension), $\Delta t_c = \frac12(C_2\tau_\mu + \sqrt{(C_2\tau_\mu)^2 + 4C_1\tau_\rho^2})$
+/// with $\tau_\mu = \mu_{avg}\Delta x/\sigma$, $\tau_\rho = \sqrt{\rho_{avg}\Delta x^3/\sigma}$ (Galusinski &
+/// Vigneaux 2008, whose fitted $C_1 = 0.01$, $C_2 = 10$ are used; the paper does not give
+/// them), and the step $C_{\Delta t}\min(\Delta t_\sigma, \Delta t_c)$ (Eq. 49).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CapillaryLimit {
+    /// Eq. 47 [s].
+    pub dt_sigma: f64,
+    /// Eq. 48 [s].
+    pub dt_c: f64,
+    /// $C_{\Delta t}$.
+    pub factor: f64,
+    /// The cell size $\Delta x$ [m].
+    pub dx: f64,
+}
+
+impl CapillaryLimit {
+    /// Galusinski & Vigneaux's $C_1$.
+    pub const C1: f64 = 0.01;
+    /// Galusinski & Vigneaux's $C_2$.
+    pub const C2: f64 = 10.0;
+
+    /// The limit for mean density `rho_avg`, mean viscosity `mu_avg`, surface tension
+    /// `sigma` and the smallest cell size `dx`.
+    pub fn new(rho_avg: f64, mu_avg: f64, sigma: f64, dx: f64, factor: f64) -> CapillaryLimit {
+        let tau_mu = mu_avg * dx / sigma;
+        let tau_rho = (rho_avg * dx.powi(3) / sigma).sqrt();
+        CapillaryLimit {
+            dt_sigma: (rho_avg * dx.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt(),
+            dt_c: 0.5
+                * (Self::C2 * tau_mu
+                    + ((Self::C2 * tau_mu).powi(2) + 4.0 * Self::C1 * tau_rho * tau_rho).sqrt()),
+            factor,
+            dx,
+        }
+    }
+
+    /// Eq. 49's step [s].
+    pub fn dt(&self) -> f64 {
+        self.factor * self.dt_sigma.min(self.dt_c)
+    }
+}
+
+/// [`choose_dt`] with the capillary limit: an adaptive step is capped by it (reason
+/// [`DtReason::Capillary`]); a fixed step is kept (the caller warns when it exceeds it).
+pub fn choose_dt_capillary(
+    flow: &Flow,
+    mesh: &Mesh,
+    settings: &FlowSettings,
+    last_dt: f64,
+    until: f64,
+    capillary: Option<&CapillaryLimit>,
+) -> StepSize {
+    let cap = capillary.map_or(f64::INFINITY, CapillaryLimit::dt);
+    let limits = TimeLimits {
+        dt: settings.dt,
+        max_courant: settings.max_courant,
+        max_dt: settings.max_dt.min(cap),
+    };
+    let mut step = choose_dt_with(&limits, || flow.courant(mesh, last_dt), last_dt, until);
+    if settings.max_courant.is_some()
+        && cap < settings.max_dt
+        && step.target == cap
+        && step.why == DtReason::MaxDt
+    {
+        step.why = DtReason::Capillary;
+    }
+    step
 }
 
 /// The step limits of a case's `[time]` section.

@@ -5,12 +5,17 @@
 //!   clipping, liquid volume to 1e-10 per step, the front against the published table
 //!   (the full comparison, with interFoam beside it, is `ci/bench_dambreak.sh`);
 //! - 1 and 2 ranks agree to solver tolerance;
+//! - surface tension: the static drop's pressure jump against Laplace, its spurious
+//!   currents, the curvature's mean converging with the mesh, the capillary time-step
+//!   warning, 1 and 2 ranks (the full ladder and the comparison with interFoam are
+//!   `meniscus study cases/droplet/static2d.toml` and `ci/bench_droplet.sh`);
 //! - bad input names the key.
 mod common;
 use common::*;
 
 const STILL: &str = "cases/dambreak/still_tank.toml";
 const COLUMN: &str = "cases/dambreak/martin_moyce.toml";
+const DROP: &str = "cases/droplet/static2d.toml";
 
 fn assert_bounded_and_conservative(s: &serde_json::Value) {
     let (lo, hi) = (metric(s, "alpha_min"), metric(s, "alpha_max"));
@@ -177,6 +182,182 @@ fn free_surface_flow_bad_input_names_the_key() {
             std::fs::read_to_string(&base).unwrap(),
             "{what}: the edit did not change the file"
         );
+        let out_dir = d.join(format!("out{k}"));
+        let out = meniscus(&["run", s(&case), "--out", s(&out_dir)]);
+        assert!(!out.status.success(), "{what}: ran");
+        let err = stderr(&out);
+        assert!(err.contains(key), "{what}: {err}");
+        assert!(
+            !out_dir.join("summary.json").exists(),
+            "{what}: wrote a summary"
+        );
+    }
+}
+
+/// Goal: the static drop (D = 0.8, sigma = 1, La = 12000) at 12.8 cells per diameter for
+/// 0.5 time units: pressure jump within 2 % of sigma / R (measured 1.2 %), spurious
+/// currents Ca = mu max|u| / sigma below 1e-4 at the end (measured 4.2e-5; with the exact
+/// curvature imposed the balanced-force discretisation gives 8e-13), bounded and
+/// conservative, and `capillary.csv` written; 1 and 2 ranks agree (measured 6e-10).
+#[test]
+fn static_drop_pressure_jump_and_spurious_currents() {
+    let d = tmpdir("static-drop");
+    let case = edited(DROP, &d, "drop.toml", |t| {
+        t.replace("end_time = 1.0", "end_time = 0.5")
+    });
+    let (o1, o2) = (d.join("np1"), d.join("np2"));
+    let args = |o: &std::path::Path| {
+        vec![
+            "run".to_string(),
+            s(&case).to_string(),
+            "--param".into(),
+            "N=16".into(),
+            "--no-fields".into(),
+            "--out".into(),
+            s(o).to_string(),
+        ]
+    };
+    let (a1, a2) = (args(&o1), args(&o2));
+    let s1 = run_ok(
+        &meniscus(&a1.iter().map(String::as_str).collect::<Vec<_>>()),
+        &o1,
+    );
+    assert_bounded_and_conservative(&s1);
+    let jump = metric(&s1, "pressure_jump_error");
+    assert!(jump < 0.02, "pressure jump error {jump}");
+    let ca = metric(&s1, "capillary_number");
+    assert!(ca < 1e-4, "Ca {ca}");
+    assert!(o1.join("capillary.csv").exists());
+    let s2 = run_ok(
+        &mpirun(2, &a2.iter().map(String::as_str).collect::<Vec<_>>()),
+        &o2,
+    );
+    assert_eq!(metric(&s1, "steps"), metric(&s2, "steps"));
+    let (c1, c2) = (ca, metric(&s2, "capillary_number"));
+    assert!((c1 - c2).abs() <= 1e-6 * c1, "{c1} vs {c2}");
+}
+
+/// Goal: the balanced-force discretisation on its own: with the exact curvature imposed
+/// (`prescribed_curvature`), pressure and surface tension meet the same face gradient and
+/// the drop stays at rest to the solver's tolerance (Ca below 1e-10; measured 8e-13 at
+/// N = 32), the pressure jump within 0.1 % (measured 4.5e-5 at N = 32).
+#[test]
+fn balanced_force_holds_a_drop_with_exact_curvature_at_rest() {
+    let d = tmpdir("drop-balanced");
+    let case = edited(DROP, &d, "drop.toml", |t| {
+        t.replace("end_time = 1.0", "end_time = 0.3").replace(
+            "surface_tension = 1.0",
+            "surface_tension = 1.0\nprescribed_curvature = 2.5",
+        )
+    });
+    let s1 = run_ok(
+        &meniscus(&[
+            "run",
+            s(&case),
+            "--param",
+            "N=16",
+            "--no-fields",
+            "--out",
+            s(&d),
+        ]),
+        &d,
+    );
+    let ca = metric(&s1, "capillary_number_max");
+    assert!(ca < 1e-10, "Ca {ca}");
+    let jump = metric(&s1, "pressure_jump_error");
+    assert!(jump < 1e-3, "pressure jump error {jump}");
+}
+
+/// Goal: the curvature of the initial drop (one step of 1e-6): the mean over the cut
+/// cells converges to 1/R with the mesh (measured error 1.8 / 0.75 / 0.26 % at
+/// N = 16 / 32 / 64) and the pointwise RMS stays within 2 % (measured 1.9 / 0.85 / 0.89 %).
+#[test]
+fn drop_curvature_converges_in_the_mean() {
+    let d = tmpdir("drop-curvature");
+    let case = edited(DROP, &d, "drop.toml", |t| {
+        t.replace("end_time = 1.0", "end_time = 1.0e-6")
+            .replace("dt = 1.0e-3", "dt = 1.0e-6")
+            .replace("max_courant = 0.5", "")
+    });
+    let mut mean = Vec::new();
+    for n in [16, 32, 64] {
+        let o = d.join(format!("n{n}"));
+        let param = format!("N={n}");
+        let s1 = run_ok(
+            &meniscus(&[
+                "run",
+                s(&case),
+                "--param",
+                &param,
+                "--no-fields",
+                "--out",
+                s(&o),
+            ]),
+            &o,
+        );
+        let rms = metric(&s1, "curvature_error");
+        assert!(rms < 0.02, "N = {n}: RMS curvature error {rms}");
+        mean.push((metric(&s1, "mean_curvature") / 2.5 - 1.0).abs());
+    }
+    assert!(
+        mean[1] < 0.6 * mean[0] && mean[2] < 0.6 * mean[1],
+        "mean errors {mean:?}"
+    );
+}
+
+/// Goal: a fixed step above the capillary limit runs with a warning that names Eqs. 47
+/// and 48 and their values.
+#[test]
+fn capillary_limit_exceeded_warns() {
+    let d = tmpdir("drop-capillary-warning");
+    let case = edited(DROP, &d, "drop.toml", |t| {
+        t.replace("end_time = 1.0", "end_time = 0.02")
+            .replace("dt = 1.0e-3", "dt = 0.01")
+            .replace("max_courant = 0.5", "")
+    });
+    let out = meniscus(&[
+        "run",
+        s(&case),
+        "--param",
+        "N=16",
+        "--no-fields",
+        "--out",
+        s(&d.join("out")),
+    ]);
+    let err = stderr(&out);
+    assert!(err.contains("exceeds the capillary limit"), "{err}");
+    assert!(err.contains("Eq. 47") && err.contains("Eq. 48"), "{err}");
+}
+
+/// Goal: bad surface-tension keys are refused naming the key.
+#[test]
+fn surface_tension_bad_input_names_the_key() {
+    let d = tmpdir("drop-bad");
+    type Edit = fn(String) -> String;
+    let cases: [(&str, Edit, &str); 3] = [
+        (
+            "negative sigma",
+            |t| t.replace("surface_tension = 1.0", "surface_tension = -1.0"),
+            "free_surface.surface_tension",
+        ),
+        (
+            "curvature without sigma",
+            |t| t.replace("surface_tension = 1.0\n", ""),
+            "free_surface.exact_curvature",
+        ),
+        (
+            "filter",
+            |t| {
+                t.replace(
+                    "surface_tension = 1.0",
+                    "surface_tension = 1.0\ncurvature_filter = 99",
+                )
+            },
+            "free_surface.curvature_filter",
+        ),
+    ];
+    for (k, (what, edit, key)) in cases.iter().enumerate() {
+        let case = edited(DROP, &d, &format!("bad{k}.toml"), edit);
         let out_dir = d.join(format!("out{k}"));
         let out = meniscus(&["run", s(&case), "--out", s(&out_dir)]);
         assert!(!out.status.success(), "{what}: ran");

@@ -417,9 +417,29 @@ pub struct FreeSurfaceSection {
     /// `[free_surface.gas]`: the second phase of a free-surface flow (`[flow]` density
     /// and viscosity are the liquid's).
     pub gas: Option<GasSection>,
+    /// Surface tension coefficient $\sigma$ [N/m] (absent: no surface tension, and no
+    /// curvature is computed).
+    pub surface_tension: Option<f64>,
+    /// Passes of the curvature filter (default 10: on the static drop at 25 cells per
+    /// diameter 1 / 3 / 6 / 10 passes leave Ca = 1.5e-2 / 8.9e-4 / 5.8e-5 / 9e-7 at t = 2).
+    #[serde(default = "default_curvature_filter")]
+    pub curvature_filter: usize,
+    /// The stabilisation factor $C_{\Delta t}$ of the capillary time step (Eq. 49:
+    /// $\Delta t \le C_{\Delta t}\min(\Delta t_\sigma, \Delta t_c)$ with Eqs. 47, 48; default 0.5,
+    /// the middle of the paper's recommended 0.3–0.7).
+    #[serde(default = "default_capillary_factor")]
+    pub capillary_dt_factor: f64,
     /// `[free_surface.front]`: track the liquid front along a direction and compare it
     /// with a published curve.
     pub front: Option<FrontSection>,
+    /// The exact curvature of a static interface [1/m] (a drop of radius R: 1/R in a
+    /// slab, 2/R in 3D): the run reports `curvature_error` and `pressure_jump_error`
+    /// against Laplace's $\sigma\kappa$.
+    pub exact_curvature: Option<f64>,
+    /// Verification of the balanced-force discretisation: the force uses this curvature
+    /// [1/m] in every cell near the interface instead of the estimate (a static drop then
+    /// stays at rest to the solver's tolerance).
+    pub prescribed_curvature: Option<f64>,
 }
 
 /// `[free_surface.gas]`.
@@ -475,6 +495,14 @@ pub struct KinematicSection {
     pub vector_potential: Spanned<[String; 3]>,
 }
 
+fn default_curvature_filter() -> usize {
+    10
+}
+
+fn default_capillary_factor() -> f64 {
+    0.5
+}
+
 fn default_compression() -> f64 {
     crate::interface::vof::DEFAULT_COMPRESSION
 }
@@ -498,8 +526,18 @@ pub struct FreeSurfaceSettings {
     pub kinematic: Option<([Expr; 3], KinematicTime)>,
     /// The gas of a free-surface flow: (density [kg/m³], viscosity [Pa s]).
     pub gas: Option<(f64, f64)>,
+    /// $\sigma$ [N/m], if the case has surface tension.
+    pub surface_tension: Option<f64>,
+    /// Curvature filter passes.
+    pub curvature_filter: usize,
+    /// $C_{\Delta t}$ of Eq. 47.
+    pub capillary_dt_factor: f64,
     /// Front tracking.
     pub front: Option<FrontSection>,
+    /// Exact curvature of a static interface [1/m].
+    pub exact_curvature: Option<f64>,
+    /// A curvature imposed on the force instead of the estimate [1/m] (verification).
+    pub prescribed_curvature: Option<f64>,
 }
 
 /// `[time]` of a kinematic free-surface run.
@@ -855,7 +893,60 @@ fn free_surface_settings(
             ));
         }
     }
+    if let Some(sigma) = fs.surface_tension {
+        if !(sigma > 0.0 && sigma.is_finite()) {
+            return Err(invalid(
+                0..0,
+                "free_surface.surface_tension",
+                format!("must be > 0 [N/m] (got {sigma})"),
+            ));
+        }
+        if kinematic.is_some() {
+            return Err(invalid(
+                0..0,
+                "free_surface.surface_tension",
+                "a prescribed velocity ([free_surface.kinematic]) has no forces".into(),
+            ));
+        }
+    }
+    if fs.curvature_filter > 50 {
+        return Err(invalid(
+            0..0,
+            "free_surface.curvature_filter",
+            format!("must be at most 50 (got {})", fs.curvature_filter),
+        ));
+    }
+    if !(fs.capillary_dt_factor > 0.0 && fs.capillary_dt_factor <= 10.0) {
+        return Err(invalid(
+            0..0,
+            "free_surface.capillary_dt_factor",
+            format!("must be in (0, 10] (got {})", fs.capillary_dt_factor),
+        ));
+    }
+    if let Some(k) = fs.exact_curvature {
+        if !k.is_finite() || fs.surface_tension.is_none() {
+            return Err(invalid(
+                0..0,
+                "free_surface.exact_curvature",
+                "needs a finite value and free_surface.surface_tension".into(),
+            ));
+        }
+    }
+    if let Some(k) = fs.prescribed_curvature {
+        if !k.is_finite() || fs.surface_tension.is_none() {
+            return Err(invalid(
+                0..0,
+                "free_surface.prescribed_curvature",
+                "needs a finite value and free_surface.surface_tension".into(),
+            ));
+        }
+    }
     Ok(FreeSurfaceSettings {
+        exact_curvature: fs.exact_curvature,
+        prescribed_curvature: fs.prescribed_curvature,
+        surface_tension: fs.surface_tension,
+        curvature_filter: fs.curvature_filter,
+        capillary_dt_factor: fs.capillary_dt_factor,
         initial,
         compression: fs.compression,
         initial_depth: fs.initial_depth,

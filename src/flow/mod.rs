@@ -110,6 +110,9 @@ pub struct Mixture {
     pub rho_boundary: Vec<f64>,
     /// $(\rho\phi)_f$ of every local face [kg/s].
     pub mass_flux: Vec<f64>,
+    /// The surface-tension face force per unit $(V/a_P)_f$ ([`crate::interface::curvature::face_force`]),
+    /// if the case has surface tension.
+    pub surface_force: Option<Vec<f64>>,
     /// $(\sum_f \mathbf S_f\mathbf S_f^T/|\mathbf S_f|)^{-1}$ of the owned cells (the
     /// reconstruction of a cell vector from face-normal components).
     reconstruct: Vec<nalgebra::Matrix3<f64>>,
@@ -178,6 +181,9 @@ pub struct Flow {
     p_final: bool,
     /// Linear upwind or a non-orthogonal mesh: the momentum sources need grad u.
     needs_velocity_gradient: bool,
+    /// A velocity scale below which |u| counts as rest for the solver's absolute
+    /// tolerance and the continuity measure ([`Flow::set_velocity_floor`]) [m/s].
+    velocity_floor: f64,
 }
 
 fn ddt_coefficients(scheme: TimeScheme, first_step: bool) -> (f64, f64, f64) {
@@ -310,6 +316,7 @@ impl Flow {
             ),
             p_final: true,
             needs_velocity_gradient,
+            velocity_floor: 0.0,
         };
         flow.update_pressure_boundary(mesh);
         Ok(flow)
@@ -461,6 +468,7 @@ impl Flow {
                     rho,
                     rho_boundary,
                     mass_flux,
+                    surface_force: None,
                     reconstruct: reconstruction_operator(mesh),
                 });
             }
@@ -478,10 +486,27 @@ impl Flow {
         self.update_pressure_boundary(mesh);
     }
 
+    /// A velocity scale of the forces the step sees besides gravity [m/s] (surface
+    /// tension: the grid-scale capillary wave speed $\Delta x/\Delta t_\sigma$): a fluid held at
+    /// rest by them has only rounding errors in its fluxes, measured against this scale
+    /// (as against $|\mathbf g|\Delta t$ with gravity).
+    pub fn set_velocity_floor(&mut self, v: f64) {
+        self.velocity_floor = v;
+    }
+
+    /// Sets the surface-tension face force of the coming step (per unit $(V/a_P)_f$, as
+    /// [`crate::interface::curvature::face_force`] gives it); needs a mixture.
+    pub fn set_surface_force(&mut self, force: Vec<f64>) {
+        if let Some(m) = self.mixture.as_mut() {
+            m.surface_force = Some(force);
+        }
+    }
+
     /// The face force per unit $(V/a_P)_f$ of a mixture,
-    /// $-(\mathbf g\cdot\mathbf x_f)(\rho_N-\rho_P)a_f - (p_N - p_P)a_f$ (plus the pressure's non-orthogonal part with `grad_p`), zero on
-    /// fixed-flux patches; the first part alone with `buoyancy_only`.
-    fn face_forces(&self, mesh: &Mesh, grad_p: Option<&[Vec3]>, buoyancy_only: bool) -> Vec<f64> {
+    /// $-(\mathbf g\cdot\mathbf x_f)(\rho_N-\rho_P)a_f + F^{st}_f - (p_N - p_P)a_f$ (plus the
+    /// pressure's non-orthogonal part with `grad_p`), zero on fixed-flux patches; without
+    /// the pressure with `body_only`.
+    fn face_forces(&self, mesh: &Mesh, grad_p: Option<&[Vec3]>, body_only: bool) -> Vec<f64> {
         let mx = self.mixture.as_ref().expect("face forces need a mixture");
         let mut out = vec![0.0; mesh.n_faces()];
         let mut fixed = vec![false; mesh.n_faces()];
@@ -506,7 +531,10 @@ impl Flow {
                 (mx.rho_boundary[k], self.p.boundary[k])
             };
             *v = -self.g_rgh.dot(&mesh.face_centre[f]) * (rho_n - mx.rho[p]) * a;
-            if !buoyancy_only {
+            if let Some(st) = &mx.surface_force {
+                *v += st[f];
+            }
+            if !body_only {
                 *v -= (p_n - self.p.values[p]) * a;
                 if let Some(g) = grad_p {
                     let gf = if f < mesh.n_internal {
@@ -700,7 +728,9 @@ impl Flow {
                         .map(|u| u.norm())
                         .fold(0.0, f64::max),
                 );
-                let u_ref = u_max.max(Vec3::from(self.settings.gravity).norm() * dt);
+                let u_ref = u_max
+                    .max(Vec3::from(self.settings.gravity).norm() * dt)
+                    .max(self.velocity_floor);
                 self.flux_scale = u_ref * self.face_area_sum;
                 self.p_tolerances.1.max(1e-14 * self.flux_scale)
             };
@@ -939,7 +969,8 @@ impl Flow {
             }
         }
         if self.mixture.is_some() {
-            // The buoyancy flux -(g.x_f) snGrad(rho) |S_f| (V/a_P)_f.
+            // The buoyancy and surface-tension flux (-(g.x_f) snGrad(rho) + sigma kappa
+            // snGrad(alpha)) |S_f| (V/a_P)_f.
             let buoyancy = self.face_forces(mesh, None, true);
             for (f, b) in buoyancy.iter().enumerate() {
                 phi_star[f] += r_au_f[f] * b;

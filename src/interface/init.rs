@@ -23,26 +23,25 @@ fn tet_volume(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> f64 {
 /// Volume of $\{\psi_h > 0\}$ in the tetrahedron `x` with vertex values `s` (linear
 /// interpolation), exactly.
 pub(crate) fn linear_cut_volume(x: &[Vec3; 4], s: &[f64; 4]) -> f64 {
-    let inside: Vec<usize> = (0..4).filter(|&i| s[i] > 0.0).collect();
-    let outside: Vec<usize> = (0..4).filter(|&i| s[i] <= 0.0).collect();
-    let full = tet_volume(&x[0], &x[1], &x[2], &x[3]);
+    let (inside, n_in, outside, _) = split_signs(s);
+    let full = || tet_volume(&x[0], &x[1], &x[2], &x[3]);
     // Where the edge i -> j (different signs) crosses zero.
     let cut = |i: usize, j: usize| -> Vec3 {
         let t = s[i] / (s[i] - s[j]);
         x[i] + t * (x[j] - x[i])
     };
-    match inside.len() {
+    match n_in {
         0 => 0.0,
-        4 => full,
+        4 => full(),
         1 => {
             let a = inside[0];
-            let p: Vec<Vec3> = outside.iter().map(|&j| cut(a, j)).collect();
-            tet_volume(&x[a], &p[0], &p[1], &p[2])
+            let (p, q, r) = (cut(a, outside[0]), cut(a, outside[1]), cut(a, outside[2]));
+            tet_volume(&x[a], &p, &q, &r)
         }
         3 => {
             let a = outside[0];
-            let p: Vec<Vec3> = inside.iter().map(|&j| cut(a, j)).collect();
-            full - tet_volume(&x[a], &p[0], &p[1], &p[2])
+            let (p, q, r) = (cut(a, inside[0]), cut(a, inside[1]), cut(a, inside[2]));
+            full() - tet_volume(&x[a], &p, &q, &r)
         }
         _ => {
             // Two inside (a, b), two outside (c, d): the prism a p_ac p_ad | b p_bc p_bd,
@@ -55,6 +54,23 @@ pub(crate) fn linear_cut_volume(x: &[Vec3; 4], s: &[f64; 4]) -> f64 {
                 + tet_volume(&x[a], &pbc, &pbd, &x[b])
         }
     }
+}
+
+/// The vertices with `s > 0` and the others, in order, with their counts (no
+/// allocation: this runs for every tetrahedron of every cut cell, many times per step).
+pub(crate) fn split_signs(s: &[f64; 4]) -> ([usize; 4], usize, [usize; 4], usize) {
+    let (mut inside, mut outside) = ([0usize; 4], [0usize; 4]);
+    let (mut ni, mut no) = (0, 0);
+    for (i, &v) in s.iter().enumerate() {
+        if v > 0.0 {
+            inside[ni] = i;
+            ni += 1;
+        } else {
+            outside[no] = i;
+            no += 1;
+        }
+    }
+    (inside, ni, outside, no)
 }
 
 /// Volume of $\{\psi > 0\}$ in a tetrahedron, splitting it where the interface may pass.
@@ -117,6 +133,23 @@ pub fn volume_fraction(mesh: &Mesh, psi: &Expr, depth: u32) -> Vec<f64> {
     let f = |p: &Vec3| psi.eval(p, 0.0);
     let mut alpha = vec![0.0; mesh.n_local()];
     for (c, a) in alpha.iter_mut().enumerate().take(mesh.n_owned) {
+        // A cell whose every point is nearer its centre than |psi(centre)| is wholly on
+        // one side (|grad psi| <= 1): one evaluation instead of the tetrahedra's.
+        let centre = mesh.cell_centre[c];
+        let reach = mesh
+            .faces_of(c)
+            .iter()
+            .flat_map(|&face| mesh.face(face).iter())
+            .map(|&p| (mesh.points[p] - centre).norm())
+            .fold(0.0, f64::max);
+        let at_centre = f(&centre);
+        if at_centre > reach {
+            *a = 1.0;
+            continue;
+        }
+        if at_centre < -reach {
+            continue;
+        }
         let (mut liquid, mut total) = (0.0, 0.0);
         for tet in cell_tetrahedra(mesh, c) {
             total += tet_volume(&tet[0], &tet[1], &tet[2], &tet[3]);

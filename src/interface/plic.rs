@@ -38,8 +38,7 @@ pub fn cut_volume(tets: &[[Vec3; 4]], normal: &Vec3, offset: f64) -> f64 {
 /// Area and area-weighted centroid of $\{s = 0\}$ in a tetrahedron with vertex values
 /// `s` of a linear function (zero when it does not cross).
 fn cut_polygon(x: &[Vec3; 4], s: &[f64; 4]) -> (f64, Vec3) {
-    let inside: Vec<usize> = (0..4).filter(|&i| s[i] > 0.0).collect();
-    let outside: Vec<usize> = (0..4).filter(|&i| s[i] <= 0.0).collect();
+    let (inside, n_in, outside, n_out) = super::init::split_signs(s);
     let cut = |i: usize, j: usize| -> Vec3 {
         let t = s[i] / (s[i] - s[j]);
         x[i] + t * (x[j] - x[i])
@@ -48,14 +47,14 @@ fn cut_polygon(x: &[Vec3; 4], s: &[f64; 4]) -> (f64, Vec3) {
         let area = 0.5 * (b - a).cross(&(c - a)).norm();
         (area, area * (a + b + c) / 3.0)
     };
-    match (inside.len(), outside.len()) {
+    match (n_in, n_out) {
         (1, 3) => {
-            let p: Vec<Vec3> = outside.iter().map(|&j| cut(inside[0], j)).collect();
-            triangle(p[0], p[1], p[2])
+            let a = inside[0];
+            triangle(cut(a, outside[0]), cut(a, outside[1]), cut(a, outside[2]))
         }
         (3, 1) => {
-            let p: Vec<Vec3> = inside.iter().map(|&j| cut(j, outside[0])).collect();
-            triangle(p[0], p[1], p[2])
+            let b = outside[0];
+            triangle(cut(inside[0], b), cut(inside[1], b), cut(inside[2], b))
         }
         (2, 2) => {
             let (a, b, c, d) = (inside[0], inside[1], outside[0], outside[1]);
@@ -90,15 +89,39 @@ pub fn reconstruct(tets: &[[Vec3; 4]], normal: &Vec3, alpha: f64) -> Option<Plan
         }
     }
     let target = alpha * total;
+    // The volume is continuous and non-decreasing in the offset: regula falsi (Illinois)
+    // on the bracket, with a bisection whenever it stalls; converges in ~10 evaluations
+    // where bisection takes ~60.
+    let (mut f_lo, mut f_hi) = (-target, total - target);
+    let mut side = 0i8;
     for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if mid <= lo || mid >= hi {
+        if hi - lo <= 4.0 * f64::EPSILON * (lo.abs() + hi.abs()) {
             break;
         }
-        if cut_volume(tets, normal, mid) < target {
+        let mut mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo);
+        if !(mid > lo && mid < hi) {
+            mid = 0.5 * (lo + hi);
+        }
+        let f = cut_volume(tets, normal, mid) - target;
+        if f.abs() <= 1e-15 * total {
             lo = mid;
+            hi = mid;
+            break;
+        }
+        if f < 0.0 {
+            lo = mid;
+            f_lo = f;
+            if side == -1 {
+                f_hi *= 0.5;
+            }
+            side = -1;
         } else {
             hi = mid;
+            f_hi = f;
+            if side == 1 {
+                f_lo *= 0.5;
+            }
+            side = 1;
         }
     }
     let offset = 0.5 * (lo + hi);

@@ -19,6 +19,7 @@ use std::time::Instant;
 
 use mpi::topology::{Communicator, SimpleCommunicator};
 
+use super::curvature::Curvature;
 use super::vof::{liquid_volume, AdvectionReport, VofAdvection};
 use crate::case::{Case, FrontSection};
 use crate::fields::{BoundaryCondition, ScalarField};
@@ -27,6 +28,7 @@ use crate::io::xdmf::XdmfWriter;
 use crate::io::Summary;
 use crate::mesh::{Mesh, Vec3};
 use crate::simulation::{RunOptions, SimError};
+use crate::step::CapillaryLimit;
 
 /// The two phases' properties.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,6 +43,20 @@ pub struct Phases {
     pub mu_g: f64,
 }
 
+/// Surface tension: $\sigma$ and the curvature estimator.
+pub struct SurfaceTension {
+    /// $\sigma$ [N/m].
+    pub sigma: f64,
+    /// The curvature.
+    pub curvature: Curvature,
+    /// Boundary faces open to the outside (outlets), where the force acts.
+    open_face: Vec<bool>,
+    /// The last curvature (local cells; NaN away from the interface) [1/m].
+    pub kappa: Vec<f64>,
+    /// A curvature imposed instead of the estimate (verification).
+    prescribed: Option<f64>,
+}
+
 /// The interface of a free-surface flow: $\alpha$ and its transport.
 pub struct FreeSurface {
     /// Liquid volume fraction (local cells, boundary values).
@@ -49,6 +65,8 @@ pub struct FreeSurface {
     pub scheme: VofAdvection,
     /// Phase properties.
     pub phases: Phases,
+    /// Surface tension, if the case has it (`None`: no curvature computed).
+    pub tension: Option<SurfaceTension>,
 }
 
 fn limited(a: f64) -> f64 {
@@ -81,9 +99,31 @@ impl FreeSurface {
         alpha.update_boundary(mesh);
         let scheme =
             VofAdvection::new(mesh, fs.compression, fs.time_scheme).map_err(SimError::Input)?;
+        let tension = match fs.surface_tension {
+            None => None,
+            Some(sigma) => {
+                let mut open_face = vec![false; mesh.n_faces() - mesh.n_internal];
+                for (i, patch) in mesh.patches.iter().enumerate() {
+                    if !flow.bcs.flux_fixed(i) {
+                        for f in patch.faces() {
+                            open_face[f - mesh.n_internal] = true;
+                        }
+                    }
+                }
+                Some(SurfaceTension {
+                    sigma,
+                    curvature: Curvature::new(mesh, fs.curvature_filter)
+                        .map_err(SimError::Input)?,
+                    open_face,
+                    kappa: Vec::new(),
+                    prescribed: fs.prescribed_curvature,
+                })
+            }
+        };
         Ok(FreeSurface {
             alpha,
             scheme,
+            tension,
             phases: Phases {
                 rho_l: settings.density,
                 rho_g,
@@ -101,7 +141,13 @@ impl FreeSurface {
     /// Hands the flow the mixture of the current $\alpha$: cell and boundary densities, the
     /// mass flux $\rho_g\phi + (\rho_l-\rho_g)F$ from the volume flux `phi` and the liquid flux
     /// `liquid_flux` of the step, and the face viscosities.
-    pub fn update_mixture(&self, mesh: &Mesh, flow: &mut Flow, phi: &[f64], liquid_flux: &[f64]) {
+    pub fn update_mixture(
+        &mut self,
+        mesh: &Mesh,
+        flow: &mut Flow,
+        phi: &[f64],
+        liquid_flux: &[f64],
+    ) {
         let ph = self.phases;
         let a = &self.alpha;
         let rho: Vec<f64> = a
@@ -131,6 +177,43 @@ impl FreeSurface {
             })
             .collect();
         flow.set_mixture(mesh, rho, rho_b, mass, mu_f);
+        if let Some(st) = self.tension.as_mut() {
+            st.kappa = st.curvature.curvature(mesh, &self.alpha);
+            if let Some(k) = st.prescribed {
+                for v in st.kappa.iter_mut().filter(|v| !v.is_nan()) {
+                    *v = k;
+                }
+            }
+            let force = super::curvature::face_force(
+                mesh,
+                &flow.geom,
+                &self.alpha,
+                &st.kappa,
+                st.sigma,
+                &st.open_face,
+            );
+            flow.set_surface_force(force);
+        }
+    }
+
+    /// The capillary time-step limit (Eqs. 47–49) on this mesh, if the case has surface
+    /// tension (collective).
+    pub fn capillary_limit(&self, mesh: &Mesh, factor: f64) -> Option<CapillaryLimit> {
+        let st = self.tension.as_ref()?;
+        // The smallest cell size: the shortest normal distance between neighbouring
+        // centres (a slab's thickness does not count).
+        let local = (0..mesh.n_internal)
+            .map(|f| mesh.delta[f].dot(&mesh.face_area[f]).abs() / mesh.face_area[f].norm())
+            .fold(f64::INFINITY, f64::min);
+        let dx = -mesh.max(-local);
+        let ph = self.phases;
+        Some(CapillaryLimit::new(
+            0.5 * (ph.rho_l + ph.rho_g),
+            0.5 * (ph.mu_l + ph.mu_g),
+            st.sigma,
+            dx,
+            factor,
+        ))
     }
 }
 
@@ -269,25 +352,37 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     };
     let write = |w: &mut Option<XdmfWriter>,
                  flow: &Flow,
-                 alpha: &ScalarField,
+                 fs: &FreeSurface,
                  t: f64|
      -> Result<(), SimError> {
         if let Some(w) = w.as_mut() {
             let u = flow.u.values[..mesh.n_owned].to_vec();
             let p = flow.pressure(&mesh);
-            w.write(
-                t,
-                &[
-                    ("alpha", alpha.owned(&mesh)),
-                    ("p", &p),
-                    ("p_rgh", flow.p.owned(&mesh)),
-                ],
-                &[("U", &u)],
-            )?;
+            let mut scalars: Vec<(&str, &[f64])> = vec![
+                ("alpha", fs.alpha.owned(&mesh)),
+                ("p", &p),
+                ("p_rgh", flow.p.owned(&mesh)),
+            ];
+            // Curvature where defined, 0 elsewhere (ParaView has no use for NaN).
+            let kappa: Vec<f64> = fs.tension.as_ref().map_or(Vec::new(), |st| {
+                (0..mesh.n_owned)
+                    .map(|c| {
+                        st.kappa
+                            .get(c)
+                            .copied()
+                            .filter(|k| k.is_finite())
+                            .unwrap_or(0.0)
+                    })
+                    .collect()
+            });
+            if fs.tension.is_some() {
+                scalars.push(("kappa", &kappa));
+            }
+            w.write(t, &scalars, &[("U", &u)])?;
         }
         Ok(())
     };
-    write(&mut writer, &flow, &fs.alpha, 0.0)?;
+    write(&mut writer, &flow, &fs, 0.0)?;
     let mut last_written = 0.0;
 
     let interval = settings.write_interval.unwrap_or(settings.end_time);
@@ -296,6 +391,32 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     let (mut max_co, mut max_cont, mut max_change) = (0.0f64, 0.0f64, 0.0f64);
     let (mut amin, mut amax) = (f64::INFINITY, f64::NEG_INFINITY);
     let (mut p_its, mut p_solves) = (0i64, 0usize);
+    let capillary = fs.capillary_limit(&mesh, fs_settings.capillary_dt_factor);
+    if let Some(cap) = &capillary {
+        flow.set_velocity_floor(cap.dx / cap.dt_sigma);
+        crate::log0!(
+            rank,
+            "meniscus: capillary time step {:.3e} s = C_dt {} x min(Eq. 47 {:.3e}, Eq. 48 {:.3e})",
+            cap.dt(),
+            cap.factor,
+            cap.dt_sigma,
+            cap.dt_c
+        );
+        if settings.max_courant.is_none() && settings.dt > cap.dt() {
+            crate::log0!(
+                rank,
+                "meniscus: warning: time.dt = {:.3e} s exceeds the capillary limit {:.3e} s \
+                 (Eq. 49: C_dt = {} x min(Eq. 47 dt_sigma = {:.3e} s, Eq. 48 dt_c = {:.3e} s)); \
+                 capillary waves may grow",
+                settings.dt,
+                cap.dt(),
+                cap.factor,
+                cap.dt_sigma,
+                cap.dt_c
+            );
+        }
+    }
+    let mut capillary_history: Vec<(f64, f64)> = Vec::new();
     let front = fs_settings.front.clone();
     let mut history: Vec<(f64, f64)> = Vec::new();
     if let Some(fr) = &front {
@@ -309,7 +430,14 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     let loop_start = Instant::now();
     let mut last_log = Instant::now();
     while t < settings.end_time * (1.0 - 1e-12) {
-        let step = crate::step::choose_dt(&flow, &mesh, &settings, dt, next_write - t);
+        let step = crate::step::choose_dt_capillary(
+            &flow,
+            &mesh,
+            &settings,
+            dt,
+            next_write - t,
+            capillary.as_ref(),
+        );
         let result =
             crate::step::advance_free_surface(&mut flow, &mut fs, &mesh, step.dt, &mut timers)
                 .and_then(|(r, a)| {
@@ -336,7 +464,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
                 flow.p.values = last_good.1;
                 fs.alpha.values = last_good.2;
                 if t > last_written {
-                    let _ = write(&mut writer, &flow, &fs.alpha, t);
+                    let _ = write(&mut writer, &flow, &fs, t);
                 }
                 crate::log0!(
                     rank,
@@ -361,6 +489,9 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         if let Some(fr) = &front {
             history.push((t, front_position(&mesh, &fs.alpha.values, fr)));
         }
+        if let Some(st) = &fs.tension {
+            capillary_history.push((t, fs.phases.mu_l * max_speed(&mesh, &flow) / st.sigma));
+        }
         if opts.progress
             && (last_log.elapsed().as_secs_f64() > 2.0 || t >= settings.end_time * (1.0 - 1e-12))
         {
@@ -381,7 +512,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         }
         if t >= next_write * (1.0 - 1e-12) {
             let _t = timers.scope("output");
-            write(&mut writer, &flow, &fs.alpha, t)?;
+            write(&mut writer, &flow, &fs, t)?;
             last_written = t;
             next_write = (next_write + interval).min(settings.end_time);
         }
@@ -408,6 +539,41 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         (quality.volume / mesh.n_global as f64).cbrt(),
     );
     metrics.insert("dt".to_string(), settings.dt);
+    metrics.insert("max_velocity".to_string(), max_speed(&mesh, &flow));
+    if let (Some(st), Some(cap)) = (&fs.tension, &capillary) {
+        metrics.insert("capillary_dt".to_string(), cap.dt());
+        let ca_end = capillary_history.last().map_or(0.0, |h| h.1);
+        let ca_max = capillary_history.iter().map(|h| h.1).fold(0.0, f64::max);
+        metrics.insert("capillary_number".to_string(), ca_end);
+        metrics.insert("capillary_number_max".to_string(), ca_max);
+        let (jump, k_mean, k_err) = laplace_check(
+            &mesh,
+            &flow,
+            &fs.alpha,
+            &st.kappa,
+            fs_settings.exact_curvature,
+        );
+        metrics.insert("pressure_jump".to_string(), jump);
+        metrics.insert("mean_curvature".to_string(), k_mean);
+        if let Some(k) = fs_settings.exact_curvature {
+            metrics.insert("curvature_error".to_string(), k_err);
+            metrics.insert(
+                "pressure_jump_error".to_string(),
+                (jump - st.sigma * k).abs() / (st.sigma * k).abs(),
+            );
+        }
+        if rank == 0 {
+            let mut text = String::from("# spurious currents: Ca = mu_l max|u| / sigma\nt,Ca\n");
+            for (t, ca) in &capillary_history {
+                text.push_str(&format!("{t:.6e},{ca:.6e}\n"));
+            }
+            let path = out.join("capillary.csv");
+            std::fs::write(&path, text).map_err(|source| SimError::Io {
+                path: path.display().to_string(),
+                source,
+            })?;
+        }
+    }
     if let Some(fr) = &front {
         let last = history.last().map_or(f64::NAN, |h| h.1);
         metrics.insert(
@@ -444,6 +610,54 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     drop(writer);
     crate::simulation::write_summary(&summary, &out, rank)?;
     Ok(summary)
+}
+
+/// Largest $|\mathbf u_P|$ over all ranks [m/s].
+fn max_speed(mesh: &Mesh, flow: &Flow) -> f64 {
+    mesh.max(
+        flow.u.values[..mesh.n_owned]
+            .iter()
+            .map(|u| u.norm())
+            .fold(0.0, f64::max),
+    )
+}
+
+/// The static-interface figures: the pressure jump (volume means of $p$ over the cells
+/// with $\alpha > 0.99$ and with $\alpha < 0.01$), the mean curvature of the cut cells
+/// (volume-weighted), and its RMS deviation from `exact` relative to it (NaN without).
+fn laplace_check(
+    mesh: &Mesh,
+    flow: &Flow,
+    alpha: &ScalarField,
+    kappa: &[f64],
+    exact: Option<f64>,
+) -> (f64, f64, f64) {
+    let p = flow.pressure(mesh);
+    let (mut pin, mut vin, mut pout, mut vout) = (0.0, 0.0, 0.0, 0.0);
+    let (mut ks, mut kv, mut e2) = (0.0, 0.0, 0.0);
+    for c in 0..mesh.n_owned {
+        let (a, v) = (alpha.values[c], mesh.cell_volume[c]);
+        if a > 0.99 {
+            pin += p[c] * v;
+            vin += v;
+        } else if a < 0.01 {
+            pout += p[c] * v;
+            vout += v;
+        }
+        let cut = a > super::curvature::CUT_EPSILON && a < 1.0 - super::curvature::CUT_EPSILON;
+        if cut && kappa.get(c).is_some_and(|k| k.is_finite()) {
+            ks += kappa[c] * v;
+            kv += v;
+            if let Some(k) = exact {
+                e2 += (kappa[c] - k).powi(2) * v;
+            }
+        }
+    }
+    let jump = mesh.sum(pin) / mesh.sum(vin) - mesh.sum(pout) / mesh.sum(vout);
+    let kv = mesh.sum(kv);
+    let mean = mesh.sum(ks) / kv;
+    let err = exact.map_or(f64::NAN, |k| (mesh.sum(e2) / kv).sqrt() / k.abs());
+    (jump, mean, err)
 }
 
 /// `front.csv`: t [s], X [m], and the scaled T, Z.
