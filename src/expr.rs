@@ -28,10 +28,57 @@ enum Var {
     Pi,
 }
 
+/// `text` with every number in scientific notation written out in positional form
+/// (exmex reads `2.5e-4` as `2.5e - 4`): a digit run with an optional fraction, then `e`
+/// or `E`, an optional sign and digits, not preceded by a letter, digit, `_` or `.`.
+fn expand_exponents(text: &str) -> String {
+    let b = text.as_bytes();
+    let mut out = String::with_capacity(text.len());
+    let mut i = 0;
+    while i < b.len() {
+        let starts = (b[i].is_ascii_digit()
+            || (b[i] == b'.' && b.get(i + 1).is_some_and(u8::is_ascii_digit)))
+            && (i == 0
+                || !(b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_' || b[i - 1] == b'.'));
+        if !starts {
+            out.push(b[i] as char);
+            i += 1;
+            continue;
+        }
+        let mut j = i;
+        while j < b.len() && (b[j].is_ascii_digit() || b[j] == b'.') {
+            j += 1;
+        }
+        let mantissa_end = j;
+        if j < b.len() && (b[j] == b'e' || b[j] == b'E') {
+            let mut k = j + 1;
+            if k < b.len() && (b[k] == b'+' || b[k] == b'-') {
+                k += 1;
+            }
+            if k < b.len() && b[k].is_ascii_digit() {
+                while k < b.len() && b[k].is_ascii_digit() {
+                    k += 1;
+                }
+                if let Ok(v) = text[i..k].parse::<f64>() {
+                    out.push_str(&format!("{v}"));
+                    i = k;
+                    continue;
+                }
+            }
+        }
+        out.push_str(&text[i..mantissa_end]);
+        i = mantissa_end;
+    }
+    out
+}
+
 impl Expr {
-    /// Parses `text`; unknown variables are an error naming them.
+    /// Parses `text`; unknown variables are an error naming them. Numbers may be
+    /// written with an exponent (`2.5e-4`, `1E3`).
     pub fn parse(text: &str) -> Result<Expr, String> {
-        let flat = exmex::parse::<f64>(text).map_err(|e| format!("cannot parse `{text}`: {e}"))?;
+        let plain = expand_exponents(text);
+        let flat =
+            exmex::parse::<f64>(&plain).map_err(|e| format!("cannot parse `{text}`: {e}"))?;
         Self::from_flat(text.to_string(), flat)
     }
 
@@ -114,6 +161,9 @@ mod tests {
         let v = e.eval(&Vec3::new(0.5, 0.5, 0.5), 0.0);
         assert!((v - 1.0).abs() < 1e-15);
         assert!(Expr::parse("x + q").is_err());
+        let e = Expr::parse("2.5e-4 - x * 1E3 + .5e1").unwrap();
+        assert!((e.eval(&Vec3::new(1e-6, 0.0, 0.0), 0.0) - (2.5e-4 - 1e-3 + 5.0)).abs() < 1e-15);
+        assert!(Expr::parse("exp(-x) + 1e-30").is_ok());
         assert!(Expr::parse("sin(").is_err());
     }
 

@@ -369,3 +369,84 @@ fn surface_tension_bad_input_names_the_key() {
         );
     }
 }
+
+/// A water-in-air case in a 1 mm square slab (meshes/tank_slab.geo, 32 x 32), gravity
+/// down, surface tension 0.07 N/m, the step at the capillary limit itself
+/// (`capillary_dt_factor = 1`), with the liquid given by `initial`.
+fn hard_case(
+    dir: &std::path::Path,
+    name: &str,
+    initial: &str,
+    end_time: f64,
+) -> std::path::PathBuf {
+    let text = format!(
+        r#"description = "hard case: {name}"
+[mesh]
+file = "{mesh}"
+parameters = {{ a = 1.0e-3, N = 32, Lx = 1, Ly = 1 }}
+[flow]
+density = 1000.0
+viscosity = 1.0e-3
+gravity = [0.0, -9.81, 0.0]
+correctors = 3
+momentum_predictor = false
+[free_surface]
+initial = "{initial}"
+surface_tension = 0.07
+capillary_dt_factor = 1.0
+[free_surface.gas]
+density = 1.0
+viscosity = 1.8e-5
+[time]
+end_time = {end_time}
+dt = 1.0e-7
+max_courant = 0.5
+[boundary]
+walls = {{ type = "wall" }}
+top = {{ type = "wall" }}
+front_back = {{ type = "slip" }}
+"#,
+        mesh = s(&root().join("meshes/tank_slab.geo")),
+    );
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// Goal: hard cases stay numerically stable at density ratio 1000 with the step at the
+/// capillary limit: a drop cut by the floor (touching the wall; no contact-angle model
+/// yet, so the wall's zero-gradient fraction), and a film 1.5 cells thick with a
+/// perturbed surface. No NaN, alpha bounded within 1e-9, volume to 1e-10 per step, the
+/// spurious currents bounded (Ca < 0.05), the steps capillary-limited.
+#[test]
+fn hard_cases_stay_stable() {
+    let d = tmpdir("hard-cases");
+    let cases = [
+        (
+            "drop-on-wall",
+            "0.00025 - sqrt((x - 0.0005)^2 + (y - 0.0002)^2)",
+            2.0e-4,
+        ),
+        (
+            "thin-film",
+            "0.000047 + 0.00001 * cos(6.283185307 * x / 0.001) - y",
+            2.0e-4,
+        ),
+    ];
+    for (name, initial, end) in cases {
+        let case = hard_case(&d, name, initial, end);
+        let o = d.join(name);
+        let s1 = run_ok(
+            &meniscus(&["run", s(&case), "--no-fields", "--out", s(&o)]),
+            &o,
+        );
+        assert_bounded_and_conservative(&s1);
+        let ca = metric(&s1, "capillary_number_max");
+        assert!(ca.is_finite() && ca < 0.05, "{name}: Ca {ca}");
+        let cap = metric(&s1, "capillary_dt");
+        assert!(
+            metric(&s1, "steps") >= (end / cap).floor(),
+            "{name}: steps longer than the capillary limit"
+        );
+    }
+}

@@ -420,8 +420,10 @@ pub struct FreeSurfaceSection {
     /// Surface tension coefficient $\sigma$ [N/m] (absent: no surface tension, and no
     /// curvature is computed).
     pub surface_tension: Option<f64>,
-    /// Passes of the curvature filter (default 10: on the static drop at 25 cells per
-    /// diameter 1 / 3 / 6 / 10 passes leave Ca = 1.5e-2 / 8.9e-4 / 5.8e-5 / 9e-7 at t = 2).
+    /// Passes of the curvature filter (default 40: on the 2D static drop at 26 cells per
+    /// diameter 1 / 3 / 6 / 10 / 20 passes leave Ca = 1.5e-2 / 8.9e-4 / 5.8e-5 / 9e-7 /
+    /// 6.6e-7 at t = 2; the 3D water drop at 16 cells per diameter grows past Ca 1e-3 by
+    /// 1.6 ms with 20 and stays at 2e-5 to 2 ms with 40).
     #[serde(default = "default_curvature_filter")]
     pub curvature_filter: usize,
     /// The stabilisation factor $C_{\Delta t}$ of the capillary time step (Eq. 49:
@@ -436,10 +438,27 @@ pub struct FreeSurfaceSection {
     /// slab, 2/R in 3D): the run reports `curvature_error` and `pressure_jump_error`
     /// against Laplace's $\sigma\kappa$.
     pub exact_curvature: Option<f64>,
+    /// `[free_surface.oscillation]`: a shape oscillation's angular frequency from the
+    /// kinetic energy's minima, against a reference.
+    pub oscillation: Option<OscillationSection>,
     /// Verification of the balanced-force discretisation: the force uses this curvature
     /// [1/m] in every cell near the interface instead of the estimate (a static drop then
     /// stays at rest to the solver's tolerance).
     pub prescribed_curvature: Option<f64>,
+}
+
+/// `[free_surface.oscillation]`: the kinetic energy of a shape oscillation of angular
+/// frequency $\omega$ vanishes at $t_k = k\pi/\omega$; the run finds those minima
+/// (parabolic interpolation) and reports $\omega = \pi/\overline{\Delta t_k}$ against
+/// `frequency`, and the ratio of the last kinetic-energy maximum to the first (an
+/// oscillation that decays or keeps its amplitude: at most 1).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OscillationSection {
+    /// Reference angular frequency $\omega$ of the shape [rad/s] (e.g. Lamb's).
+    pub frequency: f64,
+    /// Largest relative frequency error accepted (`oscillation_pass`).
+    pub tolerance: Option<f64>,
 }
 
 /// `[free_surface.gas]`.
@@ -496,7 +515,7 @@ pub struct KinematicSection {
 }
 
 fn default_curvature_filter() -> usize {
-    10
+    40
 }
 
 fn default_capillary_factor() -> f64 {
@@ -538,6 +557,8 @@ pub struct FreeSurfaceSettings {
     pub exact_curvature: Option<f64>,
     /// A curvature imposed on the force instead of the estimate [1/m] (verification).
     pub prescribed_curvature: Option<f64>,
+    /// Shape-oscillation analysis.
+    pub oscillation: Option<OscillationSection>,
 }
 
 /// `[time]` of a kinematic free-surface run.
@@ -941,7 +962,17 @@ fn free_surface_settings(
             ));
         }
     }
+    if let Some(o) = &fs.oscillation {
+        if !(o.frequency > 0.0 && o.frequency.is_finite()) {
+            return Err(invalid(
+                0..0,
+                "free_surface.oscillation.frequency",
+                format!("must be > 0 [rad/s] (got {})", o.frequency),
+            ));
+        }
+    }
     Ok(FreeSurfaceSettings {
+        oscillation: fs.oscillation.clone(),
         exact_curvature: fs.exact_curvature,
         prescribed_curvature: fs.prescribed_curvature,
         surface_tension: fs.surface_tension,

@@ -417,6 +417,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         }
     }
     let mut capillary_history: Vec<(f64, f64)> = Vec::new();
+    let mut energy_history: Vec<(f64, f64)> = vec![(0.0, flow.kinetic_energy(&mesh))];
     let front = fs_settings.front.clone();
     let mut history: Vec<(f64, f64)> = Vec::new();
     if let Some(fr) = &front {
@@ -491,6 +492,9 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         }
         if let Some(st) = &fs.tension {
             capillary_history.push((t, fs.phases.mu_l * max_speed(&mesh, &flow) / st.sigma));
+        }
+        if fs_settings.oscillation.is_some() {
+            energy_history.push((t, flow.kinetic_energy(&mesh)));
         }
         if opts.progress
             && (last_log.elapsed().as_secs_f64() > 2.0 || t >= settings.end_time * (1.0 - 1e-12))
@@ -574,6 +578,32 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
             })?;
         }
     }
+    if let Some(osc) = &fs_settings.oscillation {
+        if rank == 0 {
+            let mut text = String::from("# kinetic energy of the oscillation [J]\nt,KE\n");
+            for (t, e) in &energy_history {
+                text.push_str(&format!("{t:.6e},{e:.6e}\n"));
+            }
+            let path = out.join("energy.csv");
+            std::fs::write(&path, text).map_err(|source| SimError::Io {
+                path: path.display().to_string(),
+                source,
+            })?;
+        }
+        if let Some((omega, minima, growth)) = oscillation_frequency(&energy_history) {
+            let err = (omega - osc.frequency).abs() / osc.frequency;
+            metrics.insert("oscillation_frequency".to_string(), omega);
+            metrics.insert("oscillation_frequency_error".to_string(), err);
+            metrics.insert("oscillation_minima".to_string(), minima as f64);
+            metrics.insert("oscillation_energy_ratio".to_string(), growth);
+            if let Some(tol) = osc.tolerance {
+                metrics.insert(
+                    "oscillation_pass".to_string(),
+                    f64::from(u8::from(err <= tol && growth <= 1.0)),
+                );
+            }
+        }
+    }
     if let Some(fr) = &front {
         let last = history.last().map_or(f64::NAN, |h| h.1);
         metrics.insert(
@@ -610,6 +640,70 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     drop(writer);
     crate::simulation::write_summary(&summary, &out, rank)?;
     Ok(summary)
+}
+
+/// The angular frequency $\omega = \pi/\overline{\Delta t}$ of an oscillation from the
+/// minima of its kinetic energy `(t, E)`, their count, and the last maximum over the
+/// first. Extrema are taken with hysteresis, so that noise on the energy does not count:
+/// a maximum once $E$ has fallen below a quarter of the largest value since the last
+/// minimum, a minimum once it has risen above four times the smallest since the last
+/// maximum; each minimum is refined by the parabola through the sample and its
+/// neighbours. The spacing is from $t = 0$ when there is only one. `None` without one.
+pub fn oscillation_frequency(energy: &[(f64, f64)]) -> Option<(f64, usize, f64)> {
+    let vertex = |i: usize| -> f64 {
+        if i == 0 || i + 1 >= energy.len() {
+            return energy[i].0;
+        }
+        let ((t0, e0), (t1, e1), (t2, e2)) = (energy[i - 1], energy[i], energy[i + 1]);
+        let (d0, d2) = (t0 - t1, t2 - t1);
+        let denom = d0 * d2 * (d0 - d2);
+        if denom == 0.0 {
+            return t1;
+        }
+        let a = ((e0 - e1) * d2 - (e2 - e1) * d0) / denom;
+        let b = ((e2 - e1) * d0 * d0 - (e0 - e1) * d2 * d2) / denom;
+        if a > 0.0 {
+            (t1 - b / (2.0 * a)).clamp(t0, t2)
+        } else {
+            t1
+        }
+    };
+    let (mut minima, mut maxima) = (Vec::new(), Vec::new());
+    // Rising from the initial rest: look for a maximum first.
+    let mut rising = true;
+    let mut extreme = 0usize;
+    for (i, &(_, e)) in energy.iter().enumerate() {
+        if rising {
+            if e > energy[extreme].1 {
+                extreme = i;
+            } else if e < 0.25 * energy[extreme].1 {
+                maxima.push(energy[extreme].1);
+                rising = false;
+                extreme = i;
+            }
+        } else if e < energy[extreme].1 {
+            extreme = i;
+        } else if e > 4.0 * energy[extreme].1 {
+            minima.push(vertex(extreme));
+            rising = true;
+            extreme = i;
+        }
+    }
+    // A last minimum the run ends shortly after.
+    if !rising && extreme + 1 < energy.len() && energy[extreme + 1].1 > energy[extreme].1 {
+        minima.push(vertex(extreme));
+    }
+    let first = *minima.first()?;
+    let spacing = if minima.len() > 1 {
+        (minima[minima.len() - 1] - first) / (minima.len() - 1) as f64
+    } else {
+        first
+    };
+    let growth = match (maxima.first(), maxima.last()) {
+        (Some(a), Some(b)) if *a > 0.0 => b / a,
+        _ => f64::NAN,
+    };
+    Some((std::f64::consts::PI / spacing, minima.len(), growth))
 }
 
 /// Largest $|\mathbf u_P|$ over all ranks [m/s].
@@ -715,6 +809,28 @@ mod tests {
             fit_time_shift: true,
             tolerance: None,
         }
+    }
+
+    /// E = 1 - cos(2 w t) sampled unevenly: w recovered to 1e-4, three minima, energy
+    /// ratio 1; a decaying E(t) e^{-t} gives a ratio below 1.
+    #[test]
+    fn oscillation_frequency_from_energy_minima() {
+        let w = 77.42;
+        let samples = |decay: f64| -> Vec<(f64, f64)> {
+            (0..=1000)
+                .map(|k| {
+                    let t = 0.13 * (f64::from(k) / 1000.0).powf(1.1);
+                    (t, (1.0 - (2.0 * w * t).cos()) * (-decay * t).exp())
+                })
+                .collect()
+        };
+        let (omega, n, ratio) = oscillation_frequency(&samples(0.0)).unwrap();
+        assert!((omega / w - 1.0).abs() < 1e-4, "{omega}");
+        assert_eq!(n, 3);
+        assert!((ratio - 1.0).abs() < 1e-3, "{ratio}");
+        let (_, _, ratio) = oscillation_frequency(&samples(10.0)).unwrap();
+        assert!(ratio < 0.5, "{ratio}");
+        assert!(oscillation_frequency(&[(0.0, 0.0), (1.0, 1.0), (2.0, 2.0)]).is_none());
     }
 
     /// A front X = 2 (1 + T) (scales 2 m, 0.5 s) against a reference that lags it by
