@@ -481,6 +481,27 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     Ok(summary)
 }
 
+/// The run's output folder (`--out`, or the case's default), created, and the field
+/// writer if fields are to be written (`--no-fields` / `[output] fields`). Collective.
+pub(crate) fn open_output(
+    case: &Case,
+    opts: &RunOptions,
+    mesh: &Mesh,
+    comm: &SimpleCommunicator,
+) -> Result<(PathBuf, Option<XdmfWriter>), SimError> {
+    let out = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out_dir(&case.path));
+    create_out(&out, comm)?;
+    let writer = if opts.write_fields.unwrap_or(case.file.output.fields) {
+        Some(XdmfWriter::create(mesh, &out, "fields")?)
+    } else {
+        None
+    };
+    Ok((out, writer))
+}
+
 pub(crate) fn create_out(out: &Path, comm: &SimpleCommunicator) -> Result<(), SimError> {
     if comm.rank() == 0 {
         std::fs::create_dir_all(out).map_err(|source| SimError::Io {
@@ -519,17 +540,7 @@ fn run_flow(
         quality.max_non_orthogonality
     );
 
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| default_out_dir(&case.path));
-    let write_fields = opts.write_fields.unwrap_or(case.file.output.fields);
-    create_out(&out, comm)?;
-    let mut writer = if write_fields {
-        Some(XdmfWriter::create(&mesh, &out, "fields")?)
-    } else {
-        None
-    };
+    let (out, mut writer) = open_output(case, opts, &mesh, comm)?;
     let write = |writer: &mut Option<XdmfWriter>,
                  flow: &crate::flow::Flow,
                  t: f64|

@@ -24,6 +24,56 @@ fn assert_bounded_and_conservative(s: &serde_json::Value) {
     assert!(dv <= 1e-10, "volume change per step {dv}");
 }
 
+/// An edit of a case file.
+type Edit = fn(String) -> String;
+
+/// Each `(what, edit, key)` applied to `case` makes a run that fails naming `key` and
+/// writes no summary (the edit must change the file).
+fn assert_refused(case: &str, d: &std::path::Path, cases: &[(&str, Edit, &str)]) {
+    let base = edited(case, d, "base.toml", |t| t);
+    for (k, (what, edit, key)) in cases.iter().enumerate() {
+        let bad = edited(case, d, &format!("bad{k}.toml"), *edit);
+        assert_ne!(
+            std::fs::read_to_string(&bad).unwrap(),
+            std::fs::read_to_string(&base).unwrap(),
+            "{what}: the edit did not change the file"
+        );
+        let out_dir = d.join(format!("out{k}"));
+        let out = meniscus(&["run", s(&bad), "--out", s(&out_dir)]);
+        assert!(!out.status.success(), "{what}: ran");
+        let err = stderr(&out);
+        assert!(err.contains(key), "{what}: {err}");
+        assert!(
+            !out_dir.join("summary.json").exists(),
+            "{what}: wrote a summary"
+        );
+    }
+}
+
+/// Runs `case` with `--param param` and no fields into `out` on `ranks` ranks; the summary.
+fn run_case(
+    case: &std::path::Path,
+    param: &str,
+    ranks: usize,
+    out: &std::path::Path,
+) -> serde_json::Value {
+    let args = [
+        "run",
+        s(case),
+        "--param",
+        param,
+        "--no-fields",
+        "--out",
+        s(out),
+    ];
+    let output = if ranks > 1 {
+        mpirun(ranks, &args)
+    } else {
+        meniscus(&args)
+    };
+    run_ok(&output, out)
+}
+
 /// A case file in the test folder with the meshes' path made absolute and `edit` applied.
 fn edited(
     case: &str,
@@ -100,26 +150,8 @@ fn dam_break_one_and_two_ranks_agree() {
         t.replace("pressure_relative_tolerance = 0.05", "")
     });
     let (o1, o2) = (d.join("np1"), d.join("np2"));
-    let args = |o: &std::path::Path| {
-        vec![
-            "run".to_string(),
-            s(&case).to_string(),
-            "--param".into(),
-            "N=8".into(),
-            "--no-fields".into(),
-            "--out".into(),
-            s(o).to_string(),
-        ]
-    };
-    let (a1, a2) = (args(&o1), args(&o2));
-    let s1 = run_ok(
-        &meniscus(&a1.iter().map(String::as_str).collect::<Vec<_>>()),
-        &o1,
-    );
-    let s2 = run_ok(
-        &mpirun(2, &a2.iter().map(String::as_str).collect::<Vec<_>>()),
-        &o2,
-    );
+    let s1 = run_case(&case, "N=8", 1, &o1);
+    let s2 = run_case(&case, "N=8", 2, &o2);
     assert_eq!(s2["ranks"].as_u64(), Some(2));
     assert_eq!(metric(&s1, "steps"), metric(&s2, "steps"));
     assert_eq!(
@@ -136,7 +168,6 @@ fn dam_break_one_and_two_ranks_agree() {
 #[test]
 fn free_surface_flow_bad_input_names_the_key() {
     let d = tmpdir("free-surface-flow-bad");
-    type Edit = fn(String) -> String;
     let cases: [(&str, Edit, &str); 6] = [
         (
             "no gas",
@@ -174,24 +205,7 @@ fn free_surface_flow_bad_input_names_the_key() {
             "no liquid",
         ),
     ];
-    for (k, (what, edit, key)) in cases.iter().enumerate() {
-        let base = edited(COLUMN, &d, "base.toml", |t| t);
-        let case = edited(COLUMN, &d, &format!("bad{k}.toml"), edit);
-        assert_ne!(
-            std::fs::read_to_string(&case).unwrap(),
-            std::fs::read_to_string(&base).unwrap(),
-            "{what}: the edit did not change the file"
-        );
-        let out_dir = d.join(format!("out{k}"));
-        let out = meniscus(&["run", s(&case), "--out", s(&out_dir)]);
-        assert!(!out.status.success(), "{what}: ran");
-        let err = stderr(&out);
-        assert!(err.contains(key), "{what}: {err}");
-        assert!(
-            !out_dir.join("summary.json").exists(),
-            "{what}: wrote a summary"
-        );
-    }
+    assert_refused(COLUMN, &d, &cases);
 }
 
 /// Goal: the static drop (D = 0.8, sigma = 1, La = 12000) at 12.8 cells per diameter for
@@ -206,32 +220,14 @@ fn static_drop_pressure_jump_and_spurious_currents() {
         t.replace("end_time = 1.0", "end_time = 0.5")
     });
     let (o1, o2) = (d.join("np1"), d.join("np2"));
-    let args = |o: &std::path::Path| {
-        vec![
-            "run".to_string(),
-            s(&case).to_string(),
-            "--param".into(),
-            "N=16".into(),
-            "--no-fields".into(),
-            "--out".into(),
-            s(o).to_string(),
-        ]
-    };
-    let (a1, a2) = (args(&o1), args(&o2));
-    let s1 = run_ok(
-        &meniscus(&a1.iter().map(String::as_str).collect::<Vec<_>>()),
-        &o1,
-    );
+    let s1 = run_case(&case, "N=16", 1, &o1);
     assert_bounded_and_conservative(&s1);
     let jump = metric(&s1, "pressure_jump_error");
     assert!(jump < 0.02, "pressure jump error {jump}");
     let ca = metric(&s1, "capillary_number");
     assert!(ca < 1e-4, "Ca {ca}");
     assert!(o1.join("capillary.csv").exists());
-    let s2 = run_ok(
-        &mpirun(2, &a2.iter().map(String::as_str).collect::<Vec<_>>()),
-        &o2,
-    );
+    let s2 = run_case(&case, "N=16", 2, &o2);
     assert_eq!(metric(&s1, "steps"), metric(&s2, "steps"));
     let (c1, c2) = (ca, metric(&s2, "capillary_number"));
     assert!((c1 - c2).abs() <= 1e-6 * c1, "{c1} vs {c2}");
@@ -333,7 +329,6 @@ fn capillary_limit_exceeded_warns() {
 #[test]
 fn surface_tension_bad_input_names_the_key() {
     let d = tmpdir("drop-bad");
-    type Edit = fn(String) -> String;
     let cases: [(&str, Edit, &str); 3] = [
         (
             "negative sigma",
@@ -356,18 +351,7 @@ fn surface_tension_bad_input_names_the_key() {
             "free_surface.curvature_filter",
         ),
     ];
-    for (k, (what, edit, key)) in cases.iter().enumerate() {
-        let case = edited(DROP, &d, &format!("bad{k}.toml"), edit);
-        let out_dir = d.join(format!("out{k}"));
-        let out = meniscus(&["run", s(&case), "--out", s(&out_dir)]);
-        assert!(!out.status.success(), "{what}: ran");
-        let err = stderr(&out);
-        assert!(err.contains(key), "{what}: {err}");
-        assert!(
-            !out_dir.join("summary.json").exists(),
-            "{what}: wrote a summary"
-        );
-    }
+    assert_refused(DROP, &d, &cases);
 }
 
 /// A water-in-air case in a 1 mm square slab (meshes/tank_slab.geo, 32 x 32), gravity

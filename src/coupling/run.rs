@@ -29,7 +29,7 @@ use crate::io::xdmf::XdmfWriter;
 use crate::io::Summary;
 use crate::mesh::Vec3;
 use crate::particles::dem::Dem;
-use crate::simulation::{default_out_dir, RunOptions, SimError};
+use crate::simulation::{RunOptions, SimError};
 
 /// Virtual mass of each particle for the added-mass stabilisation
 /// ([`Dem::set_virtual_mass`]): $m_v = C_v\,\rho_f\,(V_{forced} + 4\pi R^2\sqrt{\nu\Delta t})$,
@@ -181,17 +181,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         dem_dt_max
     );
 
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| default_out_dir(&case.path));
-    let write_fields = opts.write_fields.unwrap_or(case.file.output.fields);
-    crate::simulation::create_out(&out, comm)?;
-    let mut fields = if write_fields {
-        Some(XdmfWriter::create(&mesh, &out, "fields")?)
-    } else {
-        None
-    };
+    let (out, mut fields) = crate::simulation::open_output(case, opts, &mesh, comm)?;
     // Particle frames follow the `[particles.output]` section (`[output] fields` is about
     // the mesh fields); only a run told to write nothing (studies) skips them.
     let write_particles = opts.write_fields != Some(false);

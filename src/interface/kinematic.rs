@@ -163,17 +163,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         mesh.size()
     );
 
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| crate::simulation::default_out_dir(&case.path));
-    crate::simulation::create_out(&out, comm)?;
-    let write_fields = opts.write_fields.unwrap_or(case.file.output.fields);
-    let mut writer = if write_fields {
-        Some(XdmfWriter::create(&mesh, &out, "fields")?)
-    } else {
-        None
-    };
+    let (out, mut writer) = crate::simulation::open_output(case, opts, &mesh, comm)?;
     let write = |w: &mut Option<XdmfWriter>, a: &ScalarField, t: f64| -> Result<(), SimError> {
         if let Some(w) = w.as_mut() {
             w.write(t, &[("alpha", a.owned(&mesh))], &[])?;

@@ -339,17 +339,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         fs.phases.rho_l / fs.phases.rho_g
     );
 
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| crate::simulation::default_out_dir(&case.path));
-    crate::simulation::create_out(&out, comm)?;
-    let write_fields = opts.write_fields.unwrap_or(case.file.output.fields);
-    let mut writer = if write_fields {
-        Some(XdmfWriter::create(&mesh, &out, "fields")?)
-    } else {
-        None
-    };
+    let (out, mut writer) = crate::simulation::open_output(case, opts, &mesh, comm)?;
     let write = |w: &mut Option<XdmfWriter>,
                  flow: &Flow,
                  fs: &FreeSurface,
