@@ -4,8 +4,9 @@
 #  1. Throughput: interFoam's damBreak tutorial (../shared/peers/of_dambreak, to 0.5 s) and
 #     cases/dambreak/dambreak_of.toml on the same mesh (meshes/dambreak_of.geo, R = 1: the
 #     tutorial's 2268 cells, R = 2: its "fine" 9072) and end time: loop cell-steps/s
-#     (start-up excluded), steps, and the ratio (target >= 1 on one core). The tutorial
-#     has sigma = 0.07 N/m; meniscus runs without surface tension (not built yet).
+#     (start-up excluded), steps, and the ratio (target >= 1 on one core); both with the
+#     tutorial's sigma = 0.07 N/m. The time to solution is printed too (meniscus takes
+#     more steps: its capillary step limit, Eq. 49, binds now and then).
 #  2. Accuracy: the Martin & Moyce column (cases/dambreak/martin_moyce.toml) and the same
 #     tank, mesh and fluids in interFoam (cases/dambreak/openfoam/martin_moyce.sh): the
 #     front against Martin & Moyce's Table 2, raw and after one fitted shift of the time
@@ -48,6 +49,8 @@ for r, of, so, name in ((1, of1, s1, "coarse"), (2, of2, s2, "fine")):
           f"(cells {s['cells']}, steps {int(m['steps'])}; interFoam steps {so})")
     print(f"METRIC interfoam_dambreak_{name}_loop_cellsteps_per_s {of:.4g} cell-steps/s")
     print(f"METRIC ratio_meniscus_over_interfoam_dambreak_{name} {m['cell_steps_per_s'] / of:.3f} - (target >= 1)")
+    t_m, t_o = s["cells"] * m["steps"] / m["cell_steps_per_s"], s["cells"] * so / of
+    print(f"METRIC dambreak_{name}_loop_time_meniscus_over_interfoam {t_m / t_o:.3f} - ({t_m:.2f} s vs {t_o:.2f} s)")
 
 case = tomllib.load(open("cases/dambreak/martin_moyce.toml", "rb"))["free_surface"]["front"]
 T, Z = case["reference_time"], case["reference_position"]
