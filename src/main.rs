@@ -140,6 +140,23 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
                         f.density, f.viscosity, f.time_scheme, f.convection, f.correctors, f.outer_correctors, f.dt, f.end_time
                     );
                 }
+                if let Some(fs) = &case.free_surface {
+                    let phases = match fs.gas {
+                        Some((rho, mu)) => format!("liquid as [flow], gas rho {rho} mu {mu}"),
+                        None => "prescribed velocity (kinematic)".to_string(),
+                    };
+                    let tension = match fs.surface_tension {
+                        Some(sigma) => format!(
+                            "sigma {sigma}, curvature filter {} passes, capillary C_dt {}",
+                            fs.curvature_filter, fs.capillary_dt_factor
+                        ),
+                        None => "no surface tension".to_string(),
+                    };
+                    println!(
+                        "free surface: {phases}; compression {}, {:?} transport; {tension}",
+                        fs.compression, fs.time_scheme
+                    );
+                }
                 for (name, bc, n) in &report.patches {
                     println!("patch:     {name:<12} {bc:<15} {n} faces");
                 }
