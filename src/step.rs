@@ -227,14 +227,15 @@ pub fn advance_free_surface(
     dt: f64,
     timers: &mut Timers,
 ) -> Result<(StepReport, crate::interface::vof::AdvectionReport), SimError> {
-    let (liquid_flux, adv) = {
+    let adv = {
         let _t = timers.scope("interface");
-        let phi = flow.phi.clone();
+        // The flux is lent out while the mixture is handed over (no copy per step).
+        let phi = std::mem::take(&mut flow.phi);
         let (liquid_flux, adv) = fs.advect(mesh, &phi, dt);
         fs.update_mixture(mesh, flow, &phi, &liquid_flux);
-        (liquid_flux, adv)
+        flow.phi = phi;
+        adv
     };
-    drop(liquid_flux);
     let report = flow.step(mesh, dt, timers)?;
     Ok((report, adv))
 }
@@ -242,6 +243,24 @@ pub fn advance_free_surface(
 #[cfg(test)]
 mod tests {
     use super::land;
+
+    /// Eq. 47 and Eq. 48 against their closed forms for water/air at 1/32 mm, and the
+    /// viscous limit: with mu -> 0 Eq. 48 tends to sqrt(C1) tau_rho.
+    #[test]
+    fn capillary_limits_follow_eqs_47_to_49() {
+        use super::CapillaryLimit;
+        let (rho, mu, sigma, dx) = (500.5, 5.0e-4, 0.07, 3.125e-5);
+        let c = CapillaryLimit::new(rho, mu, sigma, dx, 0.5);
+        let tau_rho = (rho * dx * dx * dx / sigma).sqrt();
+        let tau_mu = mu * dx / sigma;
+        assert!((c.dt_sigma - tau_rho / (2.0 * std::f64::consts::PI).sqrt()).abs() < 1e-15);
+        let eq48 =
+            0.5 * (10.0 * tau_mu + ((10.0 * tau_mu).powi(2) + 0.04 * tau_rho * tau_rho).sqrt());
+        assert!((c.dt_c - eq48).abs() < 1e-18);
+        assert_eq!(c.dt(), 0.5 * c.dt_sigma.min(c.dt_c));
+        let inviscid = CapillaryLimit::new(rho, 0.0, sigma, dx, 1.0);
+        assert!((inviscid.dt_c - 0.1 * tau_rho).abs() < 1e-15);
+    }
 
     #[test]
     fn the_time_left_is_spread_evenly() {

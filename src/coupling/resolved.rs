@@ -31,7 +31,7 @@
 
 use crate::discretisation::fv_matrix::Assembler;
 use crate::discretisation::{fvc, fvm, FvMatrix};
-use crate::fields::{BoundaryCondition, ScalarField};
+use crate::fields::ScalarField;
 use crate::flow::Flow;
 use crate::linalg::{Ksp, PVec};
 use crate::mesh::{Mesh, Vec3};
@@ -67,16 +67,7 @@ impl Projection {
     /// Builds the $\varphi_r$ matrix (constant on a static mesh) and its solver; the
     /// caller has set the `phi_r_` options (e.g. `simulation::configure_solver`).
     pub fn new(mesh: &Mesh, flow: &Flow) -> Result<Projection, SimError> {
-        let bcs: Vec<BoundaryCondition> = (0..mesh.patches.len())
-            .map(|i| {
-                if flow.bcs.flux_fixed(i) {
-                    BoundaryCondition::ZeroGradient
-                } else {
-                    BoundaryCondition::FixedValue
-                }
-            })
-            .collect();
-        let phi_r = ScalarField::new("phi_r", mesh, bcs);
+        let phi_r = ScalarField::new("phi_r", mesh, flow.bcs.scalar_conditions());
         let ones_f = vec![1.0; mesh.n_faces()];
         let matrix = fvm::laplacian(mesh, &flow.geom, &ones_f, &phi_r);
         let solver = |e| SimError::Solver {

@@ -146,4 +146,31 @@ impl FlowBoundaries {
     pub fn flux_fixed(&self, patch: usize) -> bool {
         self.velocity[patch] != VelocityBc::Outlet
     }
+
+    /// Conditions for a scalar carried by the flow: zero gradient where the face flux is
+    /// prescribed (walls, inlets, slip), a fixed value on the open patches (outlets).
+    pub fn scalar_conditions(&self) -> Vec<BoundaryCondition> {
+        (0..self.velocity.len())
+            .map(|i| {
+                if self.flux_fixed(i) {
+                    BoundaryCondition::ZeroGradient
+                } else {
+                    BoundaryCondition::FixedValue
+                }
+            })
+            .collect()
+    }
+
+    /// Per boundary face (indexed like boundary values): true on the open patches.
+    pub fn open_faces(&self, mesh: &Mesh) -> Vec<bool> {
+        let mut open = vec![false; mesh.n_faces() - mesh.n_internal];
+        for (i, patch) in mesh.patches.iter().enumerate() {
+            if !self.flux_fixed(i) {
+                for f in patch.faces() {
+                    open[f - mesh.n_internal] = true;
+                }
+            }
+        }
+        open
+    }
 }

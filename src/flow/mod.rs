@@ -116,6 +116,8 @@ pub struct Mixture {
     /// $(\sum_f \mathbf S_f\mathbf S_f^T/|\mathbf S_f|)^{-1}$ of the owned cells (the
     /// reconstruction of a cell vector from face-normal components).
     reconstruct: Vec<nalgebra::Matrix3<f64>>,
+    /// Boundary faces of the open patches (the others carry no face force).
+    open_face: Vec<bool>,
 }
 
 /// The flow effect: fields, old time levels, operators and solvers.
@@ -470,6 +472,7 @@ impl Flow {
                     mass_flux,
                     surface_force: None,
                     reconstruct: reconstruction_operator(mesh),
+                    open_face: self.bcs.open_faces(mesh),
                 });
             }
         }
@@ -509,16 +512,8 @@ impl Flow {
     fn face_forces(&self, mesh: &Mesh, grad_p: Option<&[Vec3]>, body_only: bool) -> Vec<f64> {
         let mx = self.mixture.as_ref().expect("face forces need a mixture");
         let mut out = vec![0.0; mesh.n_faces()];
-        let mut fixed = vec![false; mesh.n_faces()];
-        for (i, patch) in mesh.patches.iter().enumerate() {
-            if self.bcs.flux_fixed(i) {
-                for f in patch.faces() {
-                    fixed[f] = true;
-                }
-            }
-        }
         for (f, v) in out.iter_mut().enumerate() {
-            if fixed[f] {
+            if f >= mesh.n_internal && !mx.open_face[f - mesh.n_internal] {
                 continue;
             }
             let p = mesh.owner[f];

@@ -22,7 +22,7 @@ use mpi::topology::{Communicator, SimpleCommunicator};
 use super::curvature::Curvature;
 use super::vof::{liquid_volume, AdvectionReport, VofAdvection};
 use crate::case::{Case, FrontSection};
-use crate::fields::{BoundaryCondition, ScalarField};
+use crate::fields::ScalarField;
 use crate::flow::Flow;
 use crate::io::xdmf::XdmfWriter;
 use crate::io::Summary;
@@ -85,40 +85,20 @@ impl FreeSurface {
             .gas
             .ok_or_else(|| SimError::Input("no [free_surface.gas] section".into()))?;
         let settings = &flow.settings;
-        let bcs: Vec<BoundaryCondition> = (0..mesh.patches.len())
-            .map(|i| {
-                if flow.bcs.flux_fixed(i) {
-                    BoundaryCondition::ZeroGradient
-                } else {
-                    BoundaryCondition::FixedValue
-                }
-            })
-            .collect();
-        let mut alpha = ScalarField::new("alpha", mesh, bcs);
+        let mut alpha = ScalarField::new("alpha", mesh, flow.bcs.scalar_conditions());
         alpha.values = super::init::volume_fraction(mesh, &fs.initial, fs.initial_depth);
         alpha.update_boundary(mesh);
         let scheme =
             VofAdvection::new(mesh, fs.compression, fs.time_scheme).map_err(SimError::Input)?;
         let tension = match fs.surface_tension {
             None => None,
-            Some(sigma) => {
-                let mut open_face = vec![false; mesh.n_faces() - mesh.n_internal];
-                for (i, patch) in mesh.patches.iter().enumerate() {
-                    if !flow.bcs.flux_fixed(i) {
-                        for f in patch.faces() {
-                            open_face[f - mesh.n_internal] = true;
-                        }
-                    }
-                }
-                Some(SurfaceTension {
-                    sigma,
-                    curvature: Curvature::new(mesh, fs.curvature_filter)
-                        .map_err(SimError::Input)?,
-                    open_face,
-                    kappa: Vec::new(),
-                    prescribed: fs.prescribed_curvature,
-                })
-            }
+            Some(sigma) => Some(SurfaceTension {
+                sigma,
+                curvature: Curvature::new(mesh, fs.curvature_filter).map_err(SimError::Input)?,
+                open_face: flow.bcs.open_faces(mesh),
+                kappa: Vec::new(),
+                prescribed: fs.prescribed_curvature,
+            }),
         };
         Ok(FreeSurface {
             alpha,
@@ -557,28 +537,20 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
             );
         }
         if rank == 0 {
-            let mut text = String::from("# spurious currents: Ca = mu_l max|u| / sigma\nt,Ca\n");
-            for (t, ca) in &capillary_history {
-                text.push_str(&format!("{t:.6e},{ca:.6e}\n"));
-            }
-            let path = out.join("capillary.csv");
-            std::fs::write(&path, text).map_err(|source| SimError::Io {
-                path: path.display().to_string(),
-                source,
-            })?;
+            write_series(
+                &out.join("capillary.csv"),
+                "# spurious currents: Ca = mu_l max|u| / sigma\nt,Ca",
+                &capillary_history,
+            )?;
         }
     }
     if let Some(osc) = &fs_settings.oscillation {
         if rank == 0 {
-            let mut text = String::from("# kinetic energy of the oscillation [J]\nt,KE\n");
-            for (t, e) in &energy_history {
-                text.push_str(&format!("{t:.6e},{e:.6e}\n"));
-            }
-            let path = out.join("energy.csv");
-            std::fs::write(&path, text).map_err(|source| SimError::Io {
-                path: path.display().to_string(),
-                source,
-            })?;
+            write_series(
+                &out.join("energy.csv"),
+                "# kinetic energy of the oscillation [J]\nt,KE",
+                &energy_history,
+            )?;
         }
         if let Some((omega, minima, growth)) = oscillation_frequency(&energy_history) {
             let err = (omega - osc.frequency).abs() / osc.frequency;
@@ -751,12 +723,36 @@ fn write_front(
     fr: &FrontSection,
 ) -> Result<(), SimError> {
     let (ls, ts) = (fr.length_scale.unwrap_or(1.0), fr.time_scale.unwrap_or(1.0));
-    let mut text = String::from("# liquid front (cell centres with alpha >= 0.5)\nt,X,T,Z\n");
-    for (t, x) in history {
-        text.push_str(&format!("{t:.6e},{x:.6e},{:.6e},{:.6e}\n", t / ts, x / ls));
+    let rows: Vec<[f64; 4]> = history
+        .iter()
+        .map(|&(t, x)| [t, x, t / ts, x / ls])
+        .collect();
+    write_csv(
+        &out.join("front.csv"),
+        "# liquid front (cell centres with alpha >= 0.5)\nt,X,T,Z",
+        &rows,
+    )
+}
+
+/// A two-column time series as CSV under `header` (comment and column lines).
+fn write_series(path: &std::path::Path, header: &str, rows: &[(f64, f64)]) -> Result<(), SimError> {
+    let rows: Vec<[f64; 2]> = rows.iter().map(|&(a, b)| [a, b]).collect();
+    write_csv(path, header, &rows)
+}
+
+/// Rows of numbers as CSV (`%.6e`) under `header`.
+fn write_csv<const N: usize>(
+    path: &std::path::Path,
+    header: &str,
+    rows: &[[f64; N]],
+) -> Result<(), SimError> {
+    let mut text = format!("{header}\n");
+    for row in rows {
+        let cells: Vec<String> = row.iter().map(|v| format!("{v:.6e}")).collect();
+        text.push_str(&cells.join(","));
+        text.push('\n');
     }
-    let path = out.join("front.csv");
-    std::fs::write(&path, text).map_err(|source| SimError::Io {
+    std::fs::write(path, text).map_err(|source| SimError::Io {
         path: path.display().to_string(),
         source,
     })
