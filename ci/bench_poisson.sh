@@ -21,7 +21,8 @@ mpicc -O2 -o target/bench/poisson_petsc ci/bench/poisson_petsc.c \
 OPTS=(-u_ksp_type cg -u_pc_type hypre -u_ksp_rtol 1e-10
   -u_pc_hypre_boomeramg_strong_threshold 0.5 -u_pc_hypre_boomeramg_coarsen_type HMIS
   -u_pc_hypre_boomeramg_interp_type ext+i -u_pc_hypre_boomeramg_P_max 4
-  -u_pc_hypre_boomeramg_agg_nl 1)
+  -u_pc_hypre_boomeramg_agg_nl 1 -u_pc_hypre_boomeramg_relax_type_down SOR/Jacobi
+  -u_pc_hypre_boomeramg_relax_type_up backward-SOR/Jacobi)
 run() { if [ "$RANKS" -gt 1 ]; then mpirun -n "$RANKS" --oversubscribe "$@"; else "$@"; fi; }
 
 # Mesh once (cached), so that meshing is not in any timing.

@@ -509,11 +509,11 @@ impl Flow {
         }
     }
 
-    /// The face force per unit $(V/a_P)_f$ of a mixture,
-    /// $-(\mathbf g\cdot\mathbf x_f)(\rho_N-\rho_P)a_f + F^{st}_f - (p_N - p_P)a_f$ (plus the
-    /// pressure's non-orthogonal part with `grad_p`), zero on fixed-flux patches; without
-    /// the pressure with `body_only`.
-    fn face_forces(&self, mesh: &Mesh, grad_p: Option<&[Vec3]>, body_only: bool) -> Vec<f64> {
+    /// The body part of the face force per unit $(V/a_P)_f$ of a mixture,
+    /// $-(\mathbf g\cdot\mathbf x_f)(\rho_N-\rho_P)a_f + F^{st}_f$, zero on fixed-flux
+    /// patches: fixed within a step (the mixture and the curvature change between steps
+    /// only), so computed once per step.
+    fn body_face_forces(&self, mesh: &Mesh) -> Vec<f64> {
         let mx = self.mixture.as_ref().expect("face forces need a mixture");
         let mut out = vec![0.0; mesh.n_faces()];
         for (f, v) in out.iter_mut().enumerate() {
@@ -521,29 +521,46 @@ impl Flow {
                 continue;
             }
             let p = mesh.owner[f];
-            let a = self.geom.delta_coeff_area[f];
-            let (rho_n, p_n) = if f < mesh.n_internal {
-                let q = mesh.neighbour[f];
-                (mx.rho[q], self.p.values[q])
+            let rho_n = if f < mesh.n_internal {
+                mx.rho[mesh.neighbour[f]]
             } else {
-                let k = f - mesh.n_internal;
-                (mx.rho_boundary[k], self.p.boundary[k])
+                mx.rho_boundary[f - mesh.n_internal]
             };
-            *v = -self.g_rgh.dot(&mesh.face_centre[f]) * (rho_n - mx.rho[p]) * a;
+            *v = -self.g_rgh.dot(&mesh.face_centre[f])
+                * (rho_n - mx.rho[p])
+                * self.geom.delta_coeff_area[f];
             if let Some(st) = &mx.surface_force {
                 *v += st[f];
             }
-            if !body_only {
-                *v -= (p_n - self.p.values[p]) * a;
-                if let Some(g) = grad_p {
-                    let gf = if f < mesh.n_internal {
-                        let w = mesh.weight[f];
-                        w * g[p] + (1.0 - w) * g[mesh.neighbour[f]]
-                    } else {
-                        g[p]
-                    };
-                    *v -= self.geom.correction[f].dot(&gf);
-                }
+        }
+        out
+    }
+
+    /// The whole face force per unit $(V/a_P)_f$ of a mixture: `body` (from
+    /// [`Flow::body_face_forces`]) $- (p_N - p_P)a_f$, plus the pressure's non-orthogonal
+    /// part with `grad_p`; zero on fixed-flux patches.
+    fn face_forces(&self, mesh: &Mesh, body: &[f64], grad_p: Option<&[Vec3]>) -> Vec<f64> {
+        let mx = self.mixture.as_ref().expect("face forces need a mixture");
+        let mut out = body.to_vec();
+        for (f, v) in out.iter_mut().enumerate() {
+            if f >= mesh.n_internal && !mx.open_face[f - mesh.n_internal] {
+                continue;
+            }
+            let p = mesh.owner[f];
+            let p_n = if f < mesh.n_internal {
+                self.p.values[mesh.neighbour[f]]
+            } else {
+                self.p.boundary[f - mesh.n_internal]
+            };
+            *v -= (p_n - self.p.values[p]) * self.geom.delta_coeff_area[f];
+            if let Some(g) = grad_p {
+                let gf = if f < mesh.n_internal {
+                    let w = mesh.weight[f];
+                    w * g[p] + (1.0 - w) * g[mesh.neighbour[f]]
+                } else {
+                    g[p]
+                };
+                *v -= self.geom.correction[f].dot(&gf);
             }
         }
         out
@@ -667,21 +684,23 @@ impl Flow {
         let comp_bcs = self.bcs.component_conditions();
 
         let mut previous = self.u.values.clone();
+        let body = self.mixture.is_some().then(|| self.body_face_forces(mesh));
         for outer in 0..self.settings.outer_correctors {
             // --- momentum matrix (one for the three components) ---
             let (m, sources) = {
                 let _t = timers.scope("momentum assembly");
                 self.momentum_matrix(mesh, dt, (a0, a1, a2), &comp_bcs)
             };
-            {
-                let _t = timers.scope("momentum assembly");
-                self.u_asm.assemble(mesh, &m)?;
-            }
             if self.settings.momentum_predictor {
+                {
+                    // (Without a predictor PETSc never sees the momentum matrix.)
+                    let _t = timers.scope("momentum assembly");
+                    self.u_asm.assemble(mesh, &m)?;
+                }
                 // -grad p_rgh, or with a mixture the reconstructed face forces (buoyancy
                 // and pressure, as the correctors balance them).
-                let force: Vec<Vec3> = if self.mixture.is_some() {
-                    self.reconstruct(mesh, &self.face_forces(mesh, None, false))
+                let force: Vec<Vec3> = if let Some(body) = &body {
+                    self.reconstruct(mesh, &self.face_forces(mesh, body, None))
                 } else {
                     self.lsq_p.grad(mesh, &self.p).iter().map(|g| -g).collect()
                 };
@@ -797,6 +816,7 @@ impl Flow {
                     &r_au,
                     &r_au_f,
                     &p_matrix,
+                    body.as_deref(),
                     &mut report,
                 )?;
             }
@@ -994,6 +1014,7 @@ impl Flow {
         r_au: &[f64],
         r_au_f: &[f64],
         p_matrix: &FvMatrix,
+        body: Option<&[f64]>,
         report: &mut StepReport,
     ) -> Result<(), SimError> {
         // H/a_P per component.
@@ -1057,11 +1078,10 @@ impl Flow {
                 };
             }
         }
-        if self.mixture.is_some() {
+        if let Some(body) = body {
             // The buoyancy and surface-tension flux (-(g.x_f) snGrad(rho) + sigma kappa
             // snGrad(alpha)) |S_f| (V/a_P)_f.
-            let buoyancy = self.face_forces(mesh, None, true);
-            for (f, b) in buoyancy.iter().enumerate() {
+            for (f, b) in body.iter().enumerate() {
                 phi_star[f] += r_au_f[f] * b;
             }
         }
@@ -1151,9 +1171,9 @@ impl Flow {
         }
 
         // Cell velocity: -grad p, or with a mixture the reconstructed face forces.
-        if self.mixture.is_some() {
+        if let Some(body) = body {
             let non_orthogonal = self.settings.non_orthogonal_correctors > 0;
-            let forces = self.face_forces(mesh, non_orthogonal.then_some(&grad_p[..]), false);
+            let forces = self.face_forces(mesh, body, non_orthogonal.then_some(&grad_p[..]));
             let force = self.reconstruct(mesh, &forces);
             for c in 0..mesh.n_owned {
                 self.u.values[c] = hbya[c] + r_au[c] * force[c];

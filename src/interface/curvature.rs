@@ -165,6 +165,7 @@ impl Curvature {
                     }
                 }
             }
+            self.heights.recycle(columns);
             mesh.exchange(&mut kappa, 1);
             kappa = neighbour_mean(mesh, &kappa, |c| missing(c, &kappa));
         }

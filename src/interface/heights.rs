@@ -36,6 +36,8 @@
 //! liquid's thickness); its dry neighbour past the contact line continues the interface
 //! into the wall with $|\nabla h| = \tan\theta$.
 
+use std::cell::RefCell;
+
 use crate::mesh::{Mesh, Vec3};
 
 /// Cosine above which a face normal is taken as a coordinate direction.
@@ -82,6 +84,8 @@ pub struct Columns {
     /// Per owned cell and combination: $\cot\theta$ of the wall the column's liquid side
     /// stands on (NaN if it ends in a full cell).
     pub foot: Vec<f64>,
+    /// Which call of [`Heights::heights`] wrote it (see [`Heights::recycle`]).
+    call: u64,
 }
 
 /// The column structure of one mesh (built once).
@@ -97,6 +101,23 @@ pub struct Heights {
     wall: Vec<[(f64, f64); RAYS]>,
     /// Whether any owned cell anywhere has a column (else nothing is computed).
     pub any: bool,
+    /// Buffers kept from one call of [`Heights::heights`] to the next.
+    scratch: RefCell<Scratch>,
+}
+
+/// The ray states and a returned [`Columns`] of the last call, with the cells they were
+/// written in: only those are reset, instead of clearing (and on damBreak's fine mesh
+/// allocating) 60 + 42 values for every cell each step (4.5 % of its loop).
+#[derive(Default)]
+struct Scratch {
+    state: Vec<f64>,
+    advanced: Vec<f64>,
+    /// The band's owned cells and the ghosts of the last call.
+    written: Vec<usize>,
+    /// A [`Columns`] given back by [`Heights::recycle`], written in `written`.
+    columns: Option<Columns>,
+    /// Calls so far.
+    calls: u64,
 }
 
 impl Heights {
@@ -155,6 +176,7 @@ impl Heights {
             length,
             wall,
             any,
+            scratch: RefCell::default(),
         }
     }
 
@@ -176,9 +198,42 @@ impl Heights {
         // wrong by at most one more cell per shift, which stops short of those two
         // layers. (On damBreak's fine mesh the sweep over every cell was 17 % of the loop.)
         let band = self.band(mesh, alpha);
+        let mut scratch = self.scratch.borrow_mut();
+        let Scratch {
+            state,
+            advanced,
+            written,
+            columns,
+            calls,
+        } = &mut *scratch;
+        *calls += 1;
+        // Every slot of the cells outside the band is zero in both buffers (their state
+        // after zero steps is never read: a ray ends at them or is incomplete).
+        if state.len() != n_local * width {
+            *state = vec![0.0; n_local * width];
+            *advanced = vec![0.0; n_local * width];
+            written.clear();
+            *columns = None;
+        }
+        let mut cols = columns.take().unwrap_or_else(|| Columns {
+            h: vec![f64::NAN; n_local * RAYS],
+            lateral: vec![f64::NAN; n_local * RAYS * RAYS],
+            foot: vec![f64::NAN; mesh.n_owned * RAYS],
+            call: 0,
+        });
+        for &c in written.iter() {
+            state[c * width..(c + 1) * width].fill(0.0);
+            advanced[c * width..(c + 1) * width].fill(0.0);
+            cols.h[c * RAYS..(c + 1) * RAYS].fill(f64::NAN);
+            cols.lateral[c * RAYS * RAYS..(c + 1) * RAYS * RAYS].fill(f64::NAN);
+            if c < mesh.n_owned {
+                cols.foot[c * RAYS..(c + 1) * RAYS].fill(f64::NAN);
+            }
+        }
+        written.clear();
+        written.extend(band.iter().copied().chain(mesh.n_owned..n_local));
         // Ray states (ray r, stopping at a full cell: 2r, at an empty one: 2r + 1) after
         // zero steps: nothing summed, the end is the cell itself.
-        let mut state = vec![0.0; n_local * width];
         for c in band.iter().copied().chain(mesh.n_owned..n_local) {
             for r in 0..2 * RAYS {
                 let k = c * width + r * RAY_STATE;
@@ -191,7 +246,6 @@ impl Heights {
                 };
             }
         }
-        let mut advanced = vec![0.0; n_local * width];
         for _ in 0..HALF_COLUMN {
             for &c in &band {
                 for r in 0..2 * RAYS {
@@ -239,15 +293,19 @@ impl Heights {
                     }
                 }
             }
-            mesh.exchange(&mut advanced, width);
-            std::mem::swap(&mut state, &mut advanced);
+            mesh.exchange(advanced, width);
+            std::mem::swap(state, advanced);
         }
         let ray = |c: usize, r: usize, full: bool| {
             let k = c * width + (2 * r + usize::from(!full)) * RAY_STATE;
             &state[k..k + RAY_STATE]
         };
-        let mut h = vec![f64::NAN; n_local * RAYS];
-        let mut foot = vec![f64::NAN; mesh.n_owned * RAYS];
+        let Columns {
+            mut h,
+            mut lateral,
+            mut foot,
+            ..
+        } = cols;
         for &c in &band {
             for d in 0..3 {
                 let l0 = self.length[c * 3 + d];
@@ -282,7 +340,6 @@ impl Heights {
             }
         }
         mesh.exchange(&mut h, RAYS);
-        let mut lateral = vec![f64::NAN; n_local * RAYS * RAYS];
         for &c in &band {
             for r in 0..RAYS {
                 let q = self.next[c][r];
@@ -297,7 +354,21 @@ impl Heights {
             }
         }
         mesh.exchange(&mut lateral, RAYS * RAYS);
-        Columns { h, lateral, foot }
+        Columns {
+            h,
+            lateral,
+            foot,
+            call: *calls,
+        }
+    }
+
+    /// Gives back the output of [`Heights::heights`] so that the next call reuses its
+    /// buffers (only that of the last call: an older one is dropped).
+    pub fn recycle(&self, columns: Columns) {
+        let mut scratch = self.scratch.borrow_mut();
+        if columns.call == scratch.calls {
+            scratch.columns = Some(columns);
+        }
     }
 
     /// The owned cells within `BAND` face layers of a cut cell ($\epsilon < \alpha <
@@ -469,7 +540,8 @@ impl Heights {
     /// cells, each moved to the vertex of the parabola through its lateral neighbours'
     /// heights when that lies within them (collective; -inf where no column exists).
     pub fn apex(&self, mesh: &Mesh, alpha: &[f64], d: usize, sign: f64) -> f64 {
-        let Columns { h, lateral, .. } = self.heights(mesh, alpha);
+        let columns = self.heights(mesh, alpha);
+        let (h, lateral) = (&columns.h, &columns.lateral);
         let combo = if sign > 0.0 { 2 * d } else { 2 * d + 1 };
         let mut best = f64::NEG_INFINITY;
         for c in 0..mesh.n_owned {
@@ -499,6 +571,7 @@ impl Heights {
             }
             best = best.max(sign * top);
         }
+        self.recycle(columns);
         mesh.max(best)
     }
 }

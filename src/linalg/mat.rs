@@ -125,6 +125,42 @@ impl PMat {
         ))
     }
 
+    /// Fixes the nonzero pattern as the list of global `(rows[k], cols[k])` pairs that
+    /// later [`PMat::set_values_coo`] calls fill in the same order
+    /// (`MatSetPreallocationCOO`; collective). Replaces any earlier preallocation.
+    pub fn set_preallocation_coo(&mut self, rows: &[i32], cols: &[i32]) -> Result<(), LinalgError> {
+        if rows.len() != cols.len() {
+            return Err(LinalgError::Argument(format!(
+                "PMat::set_preallocation_coo: {} rows but {} cols",
+                rows.len(),
+                cols.len()
+            )));
+        }
+        let n = ffi::PetscCount::try_from(rows.len()).map_err(|_| {
+            LinalgError::Argument("PMat::set_preallocation_coo: too many entries".into())
+        })?;
+        // PETSc may reorder the index arrays in place: hand it copies.
+        let (mut i, mut j) = (rows.to_vec(), cols.to_vec());
+        petsc_call!(ffi::MatSetPreallocationCOO(
+            self.raw,
+            n,
+            i.as_mut_ptr(),
+            j.as_mut_ptr()
+        ))
+    }
+
+    /// Inserts (`add == false`) or adds one value per entry of the pattern given to
+    /// [`PMat::set_preallocation_coo`], in its order; the matrix is assembled on return
+    /// (`MatSetValuesCOO`; collective).
+    pub fn set_values_coo(&mut self, vals: &[f64], add: bool) -> Result<(), LinalgError> {
+        let mode = if add {
+            ffi::ADD_VALUES
+        } else {
+            ffi::INSERT_VALUES
+        };
+        petsc_call!(ffi::MatSetValuesCOO(self.raw, vals.as_ptr(), mode))
+    }
+
     /// One entry (`MatSetValue`).
     pub fn set_value(
         &mut self,
