@@ -308,6 +308,66 @@ fn drop_curvature_converges_pointwise() {
     );
 }
 
+/// Goal: i-CLSVoF's curvature, the reinitialised level set built from alpha
+/// (`curvature = "level_set"`), with the filter (10 passes) gets the drop's mean curvature
+/// within 3 % on the initial drop at 13 / 26 / 51 cells per diameter (measured 0.73 /
+/// 2.07 / 0.50 %; pointwise it does not converge: RMS 2.1 / 12 / 14 %) and holds the drop
+/// (N = 16 to t = 0.5: pressure jump 0.31 %, Ca at the end 1.1e-4); the height
+/// functions, the default, leave currents at least ten times weaker on the same drop.
+#[test]
+fn level_set_curvature_holds_the_drop_less_well_than_heights() {
+    let d = tmpdir("drop-level-set");
+    let level_set = |t: String| {
+        t.replace(
+            "[free_surface]",
+            "[free_surface]\ncurvature = \"level_set\"\ncurvature_filter = 10",
+        )
+    };
+    let one_step = |t: String| {
+        level_set(t)
+            .replace("end_time = 1.0", "end_time = 1.0e-6")
+            .replace("dt = 1.0e-3", "dt = 1.0e-6")
+            .replace("max_courant = 0.5", "")
+    };
+    let case = edited(DROP, &d, "one.toml", one_step);
+    for n in [16, 32, 64] {
+        let o = d.join(format!("one-n{n}"));
+        let s1 = run_case(&case, &format!("N={n}"), 1, &o);
+        let mean = metric(&s1, "mean_curvature");
+        assert!(
+            (mean / 2.5 - 1.0).abs() < 0.03,
+            "N = {n}: mean curvature {mean}"
+        );
+    }
+    let run = |edit: fn(String) -> String, name: &str| {
+        let case = edited(DROP, &d, &format!("{name}.toml"), edit);
+        let s1 = run_case(&case, "N=16", 1, &d.join(name));
+        assert_bounded_and_conservative(&s1);
+        s1
+    };
+    let ls = run(
+        |t| {
+            t.replace("end_time = 1.0", "end_time = 0.5").replace(
+                "[free_surface]",
+                "[free_surface]\ncurvature = \"level_set\"\ncurvature_filter = 10",
+            )
+        },
+        "ls",
+    );
+    let hf = run(|t| t.replace("end_time = 1.0", "end_time = 0.5"), "hf");
+    let jump = metric(&ls, "pressure_jump_error");
+    assert!(jump < 0.01, "level set: pressure jump error {jump}");
+    let (ca_ls, ca_hf) = (
+        metric(&ls, "capillary_number"),
+        metric(&hf, "capillary_number"),
+    );
+    assert!(ca_ls < 5e-4, "level set: Ca {ca_ls}");
+    assert!(
+        ca_hf < 0.1 * ca_ls,
+        "heights Ca {ca_hf} vs level set {ca_ls}"
+    );
+}
+
 /// Goal: a fixed step above the capillary limit runs with a warning that names Eqs. 47
 /// and 48 and their values.
 #[test]
@@ -336,7 +396,7 @@ fn capillary_limit_exceeded_warns() {
 #[test]
 fn surface_tension_bad_input_names_the_key() {
     let d = tmpdir("drop-bad");
-    let cases: [(&str, Edit, &str); 3] = [
+    let cases: [(&str, Edit, &str); 4] = [
         (
             "negative sigma",
             |t| t.replace("surface_tension = 1.0", "surface_tension = -1.0"),
@@ -356,6 +416,16 @@ fn surface_tension_bad_input_names_the_key() {
                 )
             },
             "free_surface.curvature_filter",
+        ),
+        (
+            "unknown curvature estimator",
+            |t| {
+                t.replace(
+                    "surface_tension = 1.0",
+                    "surface_tension = 1.0\ncurvature = \"levelset\"",
+                )
+            },
+            "unknown variant `levelset`",
         ),
     ];
     assert_refused(DROP, &d, &cases);

@@ -431,6 +431,10 @@ pub struct FreeSurfaceSection {
     /// the 3D sessile drop's contact line takes 10).
     #[serde(default = "default_curvature_filter")]
     pub curvature_filter: usize,
+    /// The curvature estimator: `height_function` (default) or `level_set` (i-CLSVoF's
+    /// reinitialised level set; give it a filter).
+    #[serde(default)]
+    pub curvature: crate::interface::curvature::CurvatureMethod,
     /// The stabilisation factor $C_{\Delta t}$ of the capillary time step (Eq. 49:
     /// $\Delta t \le C_{\Delta t}\min(\Delta t_\sigma, \Delta t_c)$ with Eqs. 47, 48; default 0.5,
     /// the middle of the paper's recommended 0.3–0.7).
@@ -606,6 +610,8 @@ pub struct FreeSurfaceSettings {
     pub surface_tension: Option<f64>,
     /// Curvature filter passes.
     pub curvature_filter: usize,
+    /// The curvature estimator.
+    pub curvature: crate::interface::curvature::CurvatureMethod,
     /// $C_{\Delta t}$ of Eq. 47.
     pub capillary_dt_factor: f64,
     /// Front tracking.
@@ -1186,6 +1192,7 @@ fn free_surface_settings(
         prescribed_curvature: fs.prescribed_curvature,
         surface_tension: fs.surface_tension,
         curvature_filter: fs.curvature_filter,
+        curvature: fs.curvature,
         capillary_dt_factor: fs.capillary_dt_factor,
         initial,
         compression: fs.compression,

@@ -49,6 +49,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::heights::Heights;
 use super::init::cell_tetrahedra;
+use super::level_set::LevelSet;
 use super::plic;
 use crate::discretisation::fvc::LeastSquares;
 use crate::discretisation::FaceGeometry;
@@ -74,10 +75,25 @@ const FIT_LAYERS: usize = 2;
 /// Values per cut-cell record: global id, centroid (3), normal (3), polygon area.
 const RECORD: usize = 8;
 
+/// How the cut cells' curvature is estimated (`[free_surface] curvature`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CurvatureMethod {
+    /// Height functions of $\alpha$ where the mesh has columns, the paraboloid fit where
+    /// it has none (the module doc).
+    #[default]
+    HeightFunction,
+    /// $-\nabla\cdot(\nabla\phi/|\nabla\phi|)$ of the reinitialised level set
+    /// ([`super::level_set`]), i-CLSVoF's estimate; needs the filter.
+    LevelSet,
+}
+
 /// The curvature estimator on one mesh.
 pub struct Curvature {
     lsq: LeastSquares,
     heights: Heights,
+    /// The level set, when the case asks for its curvature.
+    level_set: Option<LevelSet>,
     /// Most interior faces of a cell over all ranks (slots of the neighbour lists).
     slots: usize,
     /// Filter passes.
@@ -114,7 +130,12 @@ impl Patch {
 impl Curvature {
     /// The estimator with `filter` smoothing passes and the walls' contact angles as
     /// $\cot\theta$ per patch (collective).
-    pub fn new(mesh: &Mesh, filter: usize, contact_slope: &[f64]) -> Result<Curvature, String> {
+    pub fn new(
+        mesh: &Mesh,
+        method: CurvatureMethod,
+        filter: usize,
+        contact_slope: &[f64],
+    ) -> Result<Curvature, String> {
         let mut count = vec![0usize; mesh.n_owned];
         for f in 0..mesh.n_internal {
             if mesh.owner[f] < mesh.n_owned {
@@ -128,6 +149,7 @@ impl Curvature {
         Ok(Curvature {
             lsq: LeastSquares::new(mesh)?,
             heights: Heights::new(mesh, contact_slope),
+            level_set: (method == CurvatureMethod::LevelSet).then(|| LevelSet::new(mesh)),
             slots: mesh.max(local as f64) as usize,
             filter,
         })
@@ -155,6 +177,16 @@ impl Curvature {
         // cell), the mean of its face neighbours' height curvatures (Popinet 2009's
         // order of fallbacks).
         let mut kappa = vec![f64::NAN; mesh.n_local()];
+        if let Some(ls) = &self.level_set {
+            let all = ls.curvature(mesh, &self.lsq, &alpha.values);
+            for (c, k) in kappa.iter_mut().enumerate().take(mesh.n_owned) {
+                let a = alpha.values[c];
+                if a > CUT_EPSILON && a < 1.0 - CUT_EPSILON {
+                    *k = all[c];
+                }
+            }
+            return self.extend_and_filter(mesh, kappa);
+        }
         if self.heights.any {
             let columns = self.heights.heights(mesh, &alpha.values);
             for (c, k) in kappa.iter_mut().enumerate().take(mesh.n_owned) {
@@ -220,8 +252,13 @@ impl Curvature {
                 }
             }
         }
+        self.extend_and_filter(mesh, kappa)
+    }
+
+    /// Step 4: one layer of extension of the cut cells' curvature, then the filter
+    /// (ghosts exchanged).
+    fn extend_and_filter(&self, mesh: &Mesh, mut kappa: Vec<f64>) -> Vec<f64> {
         mesh.exchange(&mut kappa, 1);
-        // 4. One layer of extension, then the filter.
         let mut extended = neighbour_mean(mesh, &kappa, |c| kappa[c].is_nan());
         mesh.exchange(&mut extended, 1);
         // The band (faces with a curvature on either side) does not change while filtering.
@@ -551,7 +588,7 @@ pub(super) fn dilate(mesh: &Mesh, mut mask: Vec<f64>, layers: usize) -> Vec<f64>
 /// gradients `grad` (local cells, ghosts exchanged), the unit vectors interpolated to the
 /// faces (the owner's on boundary faces) [1/m]: first order, for under-resolved interface
 /// only.
-fn normal_divergence(mesh: &Mesh, grad: &[Vec3]) -> Vec<f64> {
+pub(crate) fn normal_divergence(mesh: &Mesh, grad: &[Vec3]) -> Vec<f64> {
     let unit: Vec<Vec3> = grad
         .iter()
         .map(|g| {

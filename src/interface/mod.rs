@@ -1,7 +1,7 @@
 //! The free surface (issue 6; ROADMAP capability 5; paper section 2, Eqs. 1–2 and the
 //! i-CLSVoF framework of Xia & Kamlah 2024): the liquid volume fraction $\alpha$, its
-//! bounded conservative transport, and (to come) the level set for normals and
-//! curvature, variable density and viscosity, and the filtered surface-tension force.
+//! bounded conservative transport, its curvature (height functions, or the reinitialised
+//! level set), variable density and viscosity, and the filtered surface-tension force.
 //!
 //! - [`init`]: $\alpha$ of every cell from a level-set expression (exact on split
 //!   tetrahedra);
@@ -12,6 +12,8 @@
 //! - [`curvature`]: the interface curvature (height functions where the mesh has
 //!   columns, [`heights`]; elsewhere a paraboloid fit through the PLIC centroids;
 //!   filtered) and the balanced-force surface-tension face force;
+//! - [`level_set`]: the level set built from $\alpha$ and reinitialised (i-CLSVoF's),
+//!   its normal and curvature (`curvature = "level_set"`);
 //! - [`bubble`]: a rising bubble's centroid, rise velocity and circularity (Hysing
 //!   et al. 2009's benchmark quantities) against reference values and curves;
 //! - [`sessile`]: a sessile drop's cap height and contact radius against the
@@ -28,6 +30,7 @@ pub mod curvature;
 pub mod heights;
 pub mod init;
 pub mod kinematic;
+pub mod level_set;
 pub mod plic;
 pub mod sessile;
 pub mod two_phase;

@@ -110,8 +110,13 @@ impl FreeSurface {
             None => None,
             Some(sigma) => Some(SurfaceTension {
                 sigma,
-                curvature: Curvature::new(mesh, fs.curvature_filter, &contact_slopes(mesh, case)?)
-                    .map_err(SimError::Input)?,
+                curvature: Curvature::new(
+                    mesh,
+                    fs.curvature,
+                    fs.curvature_filter,
+                    &contact_slopes(mesh, case)?,
+                )
+                .map_err(SimError::Input)?,
                 open_face: flow.bcs.open_faces(mesh),
                 kappa: Vec::new(),
                 prescribed: fs.prescribed_curvature,
