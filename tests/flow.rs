@@ -261,6 +261,55 @@ fn taylor_green_temporal_order_bdf2() {
     assert!(p >= 1.8, "Taylor-Green temporal order {p}");
 }
 
+/// Goal: a slip plane carries no tangential shear in a viscous transient without outer
+/// iterations. The Taylor–Green vortex at Re 20 (nu = 0.05) in the one-cell slab (two
+/// slip planes), N = 16, dt = 0.005 (nu dt / h^2 = 0.064), PISO with a predictor: the
+/// velocity error at t = 0.5 matches that of converged PIMPLE on the same mesh.
+/// Measured 1.87e-3 (PIMPLE, 20 outer iterations: 1.88e-3); with the tangential value
+/// lagged to u^n (the defect fixed in b9b09f9: an extra inertia 1 + 2 nu dt / h^2 per
+/// plane) PISO gave 5.1e-2 against PIMPLE's 2.2e-3 and this test failed.
+#[test]
+fn slip_planes_carry_no_shear_in_a_piso_transient() {
+    let d = tmpdir("tg-slip");
+    let text = std::fs::read_to_string(root().join("cases/taylor-green/case.toml")).unwrap();
+    let text = text
+        .replace("../../meshes/", &format!("{}/meshes/", root().display()))
+        .replace("viscosity = 0.01", "viscosity = 0.05")
+        .replace("0.01*t", "0.05*t")
+        .replace("\ncorrectors = 2\n", "\ncorrectors = 3\n");
+    assert!(text.contains("outer_correctors = 20\n"));
+    let run = |name: &str, text: String| {
+        let case = d.join(format!("{name}.toml"));
+        std::fs::write(&case, text).unwrap();
+        let o = d.join(name);
+        let args = [
+            "run",
+            s(&case),
+            "--param",
+            "N=16",
+            "--no-fields",
+            "--out",
+            s(&o),
+        ];
+        metric(&run_ok(&meniscus(&args), &o), "velocity_l2_error")
+    };
+    let pimple = run("pimple", text.clone());
+    let piso = run(
+        "piso",
+        text.replace(
+            "outer_correctors = 20",
+            "outer_correctors = 1\nmomentum_predictor = true",
+        )
+        .replace("outer_tolerance = 1e-7\n", ""),
+    );
+    assert!(pimple < 3e-3, "PIMPLE velocity error {pimple}");
+    assert!(
+        (piso - pimple).abs() < 0.2 * pimple,
+        "PISO {piso} vs PIMPLE {pimple}"
+    );
+    eprintln!("velocity error: PISO {piso:.3e}, PIMPLE {pimple:.3e}");
+}
+
 /// Taylor–Green on 2 ranks: periodic faces across the partition give the same answer.
 #[test]
 fn taylor_green_two_ranks_match_one_rank() {
