@@ -689,7 +689,7 @@ impl Flow {
             // --- momentum matrix (one for the three components) ---
             let (m, sources) = {
                 let _t = timers.scope("momentum assembly");
-                self.momentum_matrix(mesh, dt, (a0, a1, a2), &comp_bcs)
+                self.momentum_matrix(mesh, dt, (a0, a1, a2), &comp_bcs, outer > 0)
             };
             if self.settings.momentum_predictor {
                 {
@@ -858,6 +858,7 @@ impl Flow {
         dt: f64,
         (a0, a1, a2): (f64, f64, f64),
         comp_bcs: &[BoundaryCondition],
+        iterate: bool,
     ) -> (FvMatrix, [Vec<f64>; 3]) {
         // Interior coefficients (the boundary coefficients follow, for all components).
         let mut m = fvm::laplacian(
@@ -894,7 +895,9 @@ impl Flow {
         // Hysing bubble rose 8 % slow at h = 1/40, slower with refinement). Extrapolated,
         // 2u^n - u^{n-1}, the residual shear is mu a_f dt^2 du/dt^2, and the lag's
         // recurrence keeps its roots at 1 and r / (1 + r) (r = mu a_f dt / (rho V)):
-        // stable at any step.
+        // stable at any step. From PIMPLE's second outer pass on (`iterate`) the current
+        // iterate stands in for the extrapolation, so that converged outer iterations
+        // leave no shear at all.
         for ((patch, bc), v) in mesh.patches.iter().zip(comp_bcs).zip(&self.bcs.velocity) {
             let fixed = matches!(bc, BoundaryCondition::FixedValue);
             let slip = *v == boundary::VelocityBc::Slip;
@@ -906,7 +909,11 @@ impl Flow {
                 );
                 if slip {
                     let n = mesh.face_area[f].normalize();
-                    let u = 2.0 * self.u_old[c] - old2[c];
+                    let u = if iterate {
+                        self.u.values[c]
+                    } else {
+                        2.0 * self.u_old[c] - old2[c]
+                    };
                     ub = u - u.dot(&n) * n;
                 }
                 if fixed {
