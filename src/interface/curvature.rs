@@ -29,6 +29,12 @@
 //! in curvature (RMS 2.7 / 2.4 / 2.4 / 1.8 % at 13 / 26 / 51 / 102 cells per diameter;
 //! mean 1.7 / 0.53 / 0.07 / 0.17 %) — so it needs the filter.
 //!
+//! **Level set** (`[free_surface] curvature = "level_set"`): instead of all of the
+//! above, i-CLSVoF's $\kappa = -\nabla\cdot(\nabla\phi/|\nabla\phi|)$ of the level set
+//! reinitialised from $\alpha$ ([`super::level_set`]) in every cut cell; it converges in
+//! the mean, not pointwise, so it takes the filter (measured against the heights in the
+//! README and `level_set_curvature_holds_the_drop_less_well_than_heights`).
+//!
 //! **Filter.** $\kappa$ is extended by one layer (the mean of the neighbours that have
 //! one) and then averaged over faces (Lafaurie et al.'s Laplacian filter, paper Eq. 25's
 //! area-weighted form), `filter` times (`[free_surface] curvature_filter`, default 0:
