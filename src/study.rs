@@ -345,7 +345,19 @@ pub fn plot(study: &Study, path: &Path) -> Result<(), String> {
     let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let panels = root.split_evenly((1, 2));
-    let colors = [RED, BLUE, GREEN, MAGENTA];
+    // Ten distinct colours (Tableau 10), so that a ladder's metrics rarely share one.
+    let colors = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+        RGBColor(188, 189, 34),
+        RGBColor(23, 190, 207),
+    ];
     for (panel, (xname, xs)) in panels.iter().zip([
         (
             "wall time [s]",
@@ -434,7 +446,9 @@ pub fn plot(study: &Study, path: &Path) -> Result<(), String> {
                 .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
                 .map_err(|e| e.to_string())?
                 .label(m.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], *color));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
             chart
                 .draw_series(pts.iter().map(|p| Circle::new(*p, 4, color.filled())))
                 .map_err(|e| e.to_string())?;
