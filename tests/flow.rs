@@ -272,37 +272,33 @@ fn taylor_green_temporal_order_bdf2() {
 #[test]
 fn slip_planes_carry_no_shear_in_a_piso_transient() {
     let d = tmpdir("tg-slip");
-    let text = std::fs::read_to_string(root().join("cases/taylor-green/case.toml")).unwrap();
-    let text = text
-        .replace("../../meshes/", &format!("{}/meshes/", root().display()))
-        .replace("viscosity = 0.01", "viscosity = 0.05")
-        .replace("0.01*t", "0.05*t")
-        .replace("\ncorrectors = 2\n", "\ncorrectors = 3\n");
-    assert!(text.contains("outer_correctors = 20\n"));
-    let run = |name: &str, text: String| {
-        let case = d.join(format!("{name}.toml"));
-        std::fs::write(&case, text).unwrap();
-        let o = d.join(name);
-        let args = [
-            "run",
-            s(&case),
-            "--param",
-            "N=16",
-            "--no-fields",
-            "--out",
-            s(&o),
-        ];
-        metric(&run_ok(&meniscus(&args), &o), "velocity_l2_error")
+    let re20 = |t: String| {
+        assert!(t.contains("outer_correctors = 20\n"));
+        t.replace("viscosity = 0.01", "viscosity = 0.05")
+            .replace("0.01*t", "0.05*t")
+            .replace("\ncorrectors = 2\n", "\ncorrectors = 3\n")
     };
-    let pimple = run("pimple", text.clone());
-    let piso = run(
-        "piso",
-        text.replace(
-            "outer_correctors = 20",
-            "outer_correctors = 1\nmomentum_predictor = true",
+    let run = |name: &str, edit: &dyn Fn(String) -> String| {
+        let case = edited(
+            "cases/taylor-green/case.toml",
+            &d,
+            &format!("{name}.toml"),
+            edit,
+        );
+        metric(
+            &run_case(&case, "N=16", 1, &d.join(name)),
+            "velocity_l2_error",
         )
-        .replace("outer_tolerance = 1e-7\n", ""),
-    );
+    };
+    let pimple = run("pimple", &re20);
+    let piso = run("piso", &|t| {
+        re20(t)
+            .replace(
+                "outer_correctors = 20",
+                "outer_correctors = 1\nmomentum_predictor = true",
+            )
+            .replace("outer_tolerance = 1e-7\n", "")
+    });
     assert!(pimple < 3e-3, "PIMPLE velocity error {pimple}");
     assert!(
         (piso - pimple).abs() < 0.3 * pimple,

@@ -48,45 +48,6 @@ fn assert_refused(case: &str, d: &std::path::Path, cases: &[(&str, Edit, &str)])
     }
 }
 
-/// Runs `case` with `--param param` and no fields into `out` on `ranks` ranks; the summary.
-fn run_case(
-    case: &std::path::Path,
-    param: &str,
-    ranks: usize,
-    out: &std::path::Path,
-) -> serde_json::Value {
-    let args = [
-        "run",
-        s(case),
-        "--param",
-        param,
-        "--no-fields",
-        "--out",
-        s(out),
-    ];
-    let output = if ranks > 1 {
-        mpirun(ranks, &args)
-    } else {
-        meniscus(&args)
-    };
-    run_ok(&output, out)
-}
-
-/// A case file in the test folder with the meshes' path made absolute and `edit` applied.
-fn edited(
-    case: &str,
-    dir: &std::path::Path,
-    name: &str,
-    edit: impl Fn(String) -> String,
-) -> std::path::PathBuf {
-    let text = std::fs::read_to_string(root().join(case))
-        .unwrap()
-        .replace("../../meshes/", &format!("{}/", s(&root().join("meshes"))));
-    let path = dir.join(name);
-    std::fs::write(&path, edit(text)).unwrap();
-    path
-}
-
 /// Goal: a flat water surface under air (density ratio 1000) in a closed tank stays at
 /// rest for 100 steps: kinetic energy below 1e-18 J (measured 1e-26 J; a cell source
 /// rho g against a face pressure gradient would drive mm/s currents at the interface).

@@ -169,6 +169,20 @@ impl Curvature {
     /// Curvature of every local cell (ghosts exchanged) [1/m]; NaN away from the
     /// interface (more than one layer from a cut cell).
     pub fn curvature(&self, mesh: &Mesh, alpha: &ScalarField) -> Vec<f64> {
+        if let Some(ls) = &self.level_set {
+            let all = ls.curvature(mesh, &self.lsq, &alpha.values);
+            let kappa = (0..mesh.n_local())
+                .map(|c| {
+                    let a = alpha.values[c];
+                    if c < mesh.n_owned && a > CUT_EPSILON && a < 1.0 - CUT_EPSILON {
+                        all[c]
+                    } else {
+                        f64::NAN
+                    }
+                })
+                .collect();
+            return self.extend_and_filter(mesh, kappa);
+        }
         let grad = self.lsq.grad(mesh, alpha);
         let unit = |c: usize| {
             let g = grad[c];
@@ -183,16 +197,6 @@ impl Curvature {
         // cell), the mean of its face neighbours' height curvatures (Popinet 2009's
         // order of fallbacks).
         let mut kappa = vec![f64::NAN; mesh.n_local()];
-        if let Some(ls) = &self.level_set {
-            let all = ls.curvature(mesh, &self.lsq, &alpha.values);
-            for (c, k) in kappa.iter_mut().enumerate().take(mesh.n_owned) {
-                let a = alpha.values[c];
-                if a > CUT_EPSILON && a < 1.0 - CUT_EPSILON {
-                    *k = all[c];
-                }
-            }
-            return self.extend_and_filter(mesh, kappa);
-        }
         if self.heights.any {
             let columns = self.heights.heights(mesh, &alpha.values);
             for (c, k) in kappa.iter_mut().enumerate().take(mesh.n_owned) {

@@ -29,7 +29,7 @@ const PSEUDO_STEP: f64 = 0.1;
 /// $\epsilon/h$: the band over which the level set is made a distance.
 const BAND: f64 = 1.5;
 
-/// The level set on one mesh: cell sizes and the gradient operator.
+/// The level set on one mesh: its cell sizes (the gradient is the caller's).
 pub struct LevelSet {
     /// Cell size $h$ of every local cell: the mean distance to its face neighbours (the
     /// planes of a one-cell slab do not count).
@@ -66,8 +66,8 @@ impl LevelSet {
     }
 
     /// The reinitialised level set of `alpha` on every local cell (ghosts exchanged;
-    /// zero-gradient boundaries) and the number of pseudo-time steps (collective).
-    pub fn build(&self, mesh: &Mesh, lsq: &LeastSquares, alpha: &[f64]) -> (ScalarField, usize) {
+    /// zero-gradient boundaries; collective).
+    pub fn build(&self, mesh: &Mesh, lsq: &LeastSquares, alpha: &[f64]) -> ScalarField {
         let bcs = vec![BoundaryCondition::ZeroGradient; mesh.patches.len()];
         let mut phi = ScalarField::new("phi", mesh, bcs);
         for (c, v) in phi.values.iter_mut().enumerate() {
@@ -80,8 +80,7 @@ impl LevelSet {
             .map(|(p, h)| p / (p * p + h * h).sqrt())
             .collect();
         phi.update_boundary(mesh);
-        let steps = (BAND / PSEUDO_STEP).round() as usize;
-        for _ in 0..steps {
+        for _ in 0..(BAND / PSEUDO_STEP).round() as usize {
             let grad = lsq.grad(mesh, &phi);
             for c in 0..mesh.n_owned {
                 phi.values[c] += PSEUDO_STEP * self.h[c] * sign[c] * (1.0 - grad[c].norm());
@@ -89,13 +88,13 @@ impl LevelSet {
             phi.exchange(mesh);
             phi.update_boundary(mesh);
         }
-        (phi, steps)
+        phi
     }
 
     /// $\kappa = -\nabla\cdot(\nabla\phi/|\nabla\phi|)$ of the reinitialised level set of
     /// `alpha` on the owned cells (collective).
     pub fn curvature(&self, mesh: &Mesh, lsq: &LeastSquares, alpha: &[f64]) -> Vec<f64> {
-        let (phi, _) = self.build(mesh, lsq, alpha);
+        let phi = self.build(mesh, lsq, alpha);
         super::curvature::normal_divergence(mesh, &lsq.grad(mesh, &phi))
     }
 }

@@ -94,3 +94,32 @@ pub fn assert_run_refused(case: &Path, out_dir: &Path, key: &str, what: &str) {
         "{what}: wrote a summary"
     );
 }
+
+/// Runs `case` with `--param param` and no fields into `out` on `ranks` ranks; the summary.
+pub fn run_case(case: &Path, param: &str, ranks: usize, out: &Path) -> serde_json::Value {
+    let args = [
+        "run",
+        s(case),
+        "--param",
+        param,
+        "--no-fields",
+        "--out",
+        s(out),
+    ];
+    let output = if ranks > 1 {
+        mpirun(ranks, &args)
+    } else {
+        meniscus(&args)
+    };
+    run_ok(&output, out)
+}
+
+/// A case file in the test folder with the meshes' path made absolute and `edit` applied.
+pub fn edited(case: &str, dir: &Path, name: &str, edit: impl Fn(String) -> String) -> PathBuf {
+    let text = std::fs::read_to_string(root().join(case))
+        .unwrap()
+        .replace("../../meshes/", &format!("{}/", s(&root().join("meshes"))));
+    let path = dir.join(name);
+    std::fs::write(&path, edit(text)).unwrap();
+    path
+}
