@@ -103,9 +103,6 @@ pub enum Command {
     },
 }
 
-/// Validations `meniscus validate` knows (see `meniscus::particles::validation`).
-pub const VALIDATIONS: &str = "restitution, contact-duration, oblique-impact, energy, vdw-pp, vdw-pw, packing-sc, packing-hcp, or dem (all); zick-homsy, drag, ten-cate, dkt (resolved coupling)";
-
 impl Command {
     /// The PETSc options given after `--`.
     pub fn petsc_args(&self) -> &[String] {

@@ -19,7 +19,10 @@
 
 pub mod case;
 pub mod coupling;
+pub mod diagnosis;
 pub mod discretisation;
+pub mod effect;
+pub mod error;
 pub mod expr;
 pub mod fields;
 pub mod flow;
@@ -27,10 +30,14 @@ pub mod interface;
 pub mod io;
 pub mod linalg;
 pub mod mesh;
+pub mod observe;
 pub mod particles;
 pub mod poisson;
 pub mod probe;
+pub mod setup;
 pub mod simulation;
 pub mod step;
 pub mod study;
+pub mod surface_tension;
 pub mod timers;
+pub mod validate;

@@ -18,53 +18,6 @@ fn with_params(case: Case, params: &[(String, f64)]) -> Case {
     case.with_mesh(None, p)
 }
 
-/// `meniscus check` of a particle case: the DEM scene as it would be built.
-fn check_particles(
-    case: &Case,
-    world: &mpi::topology::SimpleCommunicator,
-    rank: i32,
-) -> Result<(), SimError> {
-    let scene = meniscus::particles::run::scene(case, world)?;
-    if rank == 0 {
-        let s = &scene.setup;
-        println!("case:      {}", case.path.display());
-        println!("effects:   {}", case.effects().join(", "));
-        println!(
-            "particles: {} (radius {:.3e}..{:.3e} m)",
-            scene.particles.len(),
-            scene
-                .particles
-                .iter()
-                .map(|p| p.radius)
-                .fold(f64::INFINITY, f64::min),
-            scene.particles.iter().map(|p| p.radius).fold(0.0, f64::max)
-        );
-        for m in &s.materials {
-            println!(
-                "material:  {:<12} rho {} E {:e} nu {}",
-                m.name, m.density, m.youngs_modulus, m.poisson_ratio
-            );
-        }
-        for w in &s.walls {
-            println!(
-                "wall:      {:<12} {}",
-                w.name, s.materials[w.material as usize].name
-            );
-        }
-        println!(
-            "domain:    {:?} to {:?}, periodic {:?}",
-            s.domain.lo.as_slice(),
-            s.domain.hi.as_slice(),
-            s.domain.periodic
-        );
-        println!("dt:        {:.4e} s ({})", s.dt, scene.dt_reason);
-        if let Some(w) = &scene.dt_warning {
-            println!("WARNING:   {w}");
-        }
-    }
-    Ok(())
-}
-
 fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
     let world = session.world();
     let rank = world.rank();
@@ -103,62 +56,10 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
         }
         Command::Check { case, params, .. } => {
             let case = with_params(Case::load(case)?, params);
-            if case.file.particles.is_some() {
-                return check_particles(&case, world, rank);
-            }
             let report = simulation::check(&case, world)?;
             if rank == 0 {
-                let q = &report.quality;
-                println!("case:      {}", case.path.display());
-                println!("effects:   {}", report.effects.join(", "));
-                if let Some(p) = &case.poisson {
-                    println!(
-                        "solves:    -div({} grad {f}) = {}   (exact: {})",
-                        p.diffusivity,
-                        p.source.text(),
-                        p.exact.as_ref().map_or("none", |e| e.text()),
-                        f = p.field
-                    );
-                }
-                println!("mesh:      {}", report.mesh);
-                println!(
-                    "cells:     {}   interior faces {}   boundary faces {}   volume {:.6e}",
-                    q.cells, q.interior_faces, q.boundary_faces, q.volume
-                );
-                println!(
-                    "quality:   non-orthogonality max {:.2} deg mean {:.2} deg; skewness max {:.3}; volume ratio max {:.3}; cell volume {:.3e}..{:.3e}",
-                    q.max_non_orthogonality,
-                    q.mean_non_orthogonality,
-                    q.max_skewness,
-                    q.max_volume_ratio,
-                    q.min_volume,
-                    q.max_volume
-                );
-                if let Some(f) = &case.flow {
-                    println!(
-                        "solves:    incompressible flow, rho {} mu {}, {:?} time, {:?} convection, {} PISO correctors x {} outer, dt {} to t = {}",
-                        f.density, f.viscosity, f.time_scheme, f.convection, f.correctors, f.outer_correctors, f.dt, f.end_time
-                    );
-                }
-                if let Some(fs) = &case.free_surface {
-                    let phases = match fs.gas {
-                        Some((rho, mu)) => format!("liquid as [flow], gas rho {rho} mu {mu}"),
-                        None => "prescribed velocity (kinematic)".to_string(),
-                    };
-                    let tension = match fs.surface_tension {
-                        Some(sigma) => format!(
-                            "sigma {sigma}, curvature filter {} passes, capillary C_dt {}",
-                            fs.curvature_filter, fs.capillary_dt_factor
-                        ),
-                        None => "no surface tension".to_string(),
-                    };
-                    println!(
-                        "free surface: {phases}; compression {}, {:?} transport; {tension}",
-                        fs.compression, fs.time_scheme
-                    );
-                }
-                for (name, bc, n) in &report.patches {
-                    println!("patch:     {name:<12} {bc:<15} {n} faces");
+                for line in &report.lines {
+                    println!("{line}");
                 }
             }
         }
@@ -189,7 +90,6 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
             cases,
             ..
         } => {
-            use meniscus::particles::validation;
             let cases = cases.clone().unwrap_or_else(|| {
                 let here = std::path::PathBuf::from("cases");
                 if here.is_dir() {
@@ -198,81 +98,28 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
                     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases")
                 }
             });
-            if meniscus::coupling::validation::NAMES.contains(&name.as_str()) {
-                // Collective: every rank runs the flow.
-                let dir = out.clone().unwrap_or_else(|| {
-                    std::path::PathBuf::from("out").join(format!("validate-{name}"))
-                });
-                let opts = meniscus::coupling::validation::Options {
-                    quick: *quick,
-                    reuse: *reuse,
-                    params: params.clone(),
-                    only: only.clone(),
-                    refined: *refined,
-                };
-                let v = meniscus::coupling::validation::run(name, &dir, &cases, &opts, world)
-                    .map_err(SimError::Input)?;
-                if rank == 0 {
-                    println!("{}", validation::table(&v));
-                }
-                if !v.pass {
-                    return Err(SimError::Validation(format!("outside tolerance: {name}")));
-                }
-                return Ok(());
-            }
-            if !only.is_empty() {
-                return Err(SimError::Input(format!(
-                    "validate {name}: --only applies to drag, ten-cate and dkt"
-                )));
-            }
-            if *refined {
-                return Err(SimError::Input(format!(
-                    "validate {name}: --refined applies to drag, ten-cate and dkt"
-                )));
-            }
-            if !params.is_empty() {
-                return Err(SimError::Input(format!(
-                    "validate {name}: --param applies to the coupling validations (drag, ten-cate, dkt)"
-                )));
-            }
-            let names: Vec<&str> = if name == "dem" {
-                validation::NAMES.to_vec()
-            } else if validation::NAMES.contains(&name.as_str()) {
-                vec![name.as_str()]
-            } else {
-                return Err(SimError::Input(format!(
-                    "unknown validation `{name}` (known: {})",
-                    cli::VALIDATIONS
-                )));
+            let opts = meniscus::validate::Options {
+                quick: *quick,
+                reuse: *reuse,
+                params: params.clone(),
+                only: only.clone(),
+                refined: *refined,
             };
-            let mut failed = Vec::new();
-            if rank == 0 {
-                for n in names {
-                    let dir = out
-                        .clone()
-                        .unwrap_or_else(|| {
-                            std::path::PathBuf::from("out").join(format!("validate-{name}"))
-                        })
-                        .join(n);
-                    let v = validation::run(n, &dir, &cases, *quick).map_err(SimError::Input)?;
-                    println!("{}", validation::table(&v));
-                    if !v.pass {
-                        failed.push(n.to_string());
-                    }
-                }
-            }
-            if !failed.is_empty() {
-                return Err(SimError::Validation(format!(
-                    "outside tolerance: {}",
-                    failed.join(", ")
-                )));
-            }
+            meniscus::validate::run(name, out.as_deref(), &cases, &opts, world)?;
         }
     }
     Ok(())
 }
 
 fn main() {
+    // PT-Scotch (the mesh partitioner, through PETSc) partitions with as many threads as
+    // it finds cores, and its cut then changes from run to run (a 16^3 box on 2 ranks:
+    // split along x, y or z, 13 or 14 pressure iterations). One thread makes a run
+    // reproducible; the partition is a small part of the start-up.
+    if std::env::var_os("SCOTCH_PTHREAD_NUMBER").is_none() {
+        // SAFETY: set before any other thread exists (MPI and PETSc start below).
+        unsafe { std::env::set_var("SCOTCH_PTHREAD_NUMBER", "1") };
+    }
     let cli = Cli::parse();
     let session = match Session::init(cli.command.petsc_args()) {
         Ok(s) => s,

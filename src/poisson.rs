@@ -15,13 +15,13 @@
 use std::time::Instant;
 
 use crate::case::{BoundaryKind, Case, GradientScheme, PoissonProblem, ValueSpec};
+use crate::diagnosis::{CellRef, NonFinite};
 use crate::discretisation::fv_matrix::Assembler;
 use crate::discretisation::{fvc, fvm, FaceGeometry, FvMatrix};
 use crate::expr::Expr;
 use crate::fields::{BoundaryCondition, ScalarField};
 use crate::linalg::{Ksp, LinalgError, PVec};
 use crate::mesh::{Mesh, Vec3};
-use crate::simulation::SimError;
 use crate::timers::Timers;
 
 /// Figures of one Poisson solve.
@@ -74,8 +74,9 @@ pub fn boundary_conditions(
     case: &Case,
     exact: Option<&Expr>,
     field: &mut ScalarField,
-) -> Result<(), SimError> {
-    crate::simulation::check_boundary_names(mesh, case)?;
+) -> Result<(), PoissonError> {
+    case.check_boundary_names(mesh)
+        .map_err(PoissonError::Input)?;
     let eval = |spec: &ValueSpec, p: &Vec3| -> f64 {
         match spec {
             ValueSpec::Number(v) => *v,
@@ -85,11 +86,13 @@ pub fn boundary_conditions(
     };
     let mut bcs = Vec::with_capacity(mesh.patches.len());
     for patch in &mesh.patches {
-        let bc = crate::simulation::boundary_section(mesh, case, &patch.name)?;
+        let bc = case
+            .boundary_section(mesh, &patch.name)
+            .map_err(PoissonError::Input)?;
         let cond = match bc.kind {
             BoundaryKind::FixedValue => {
                 let spec = bc.value.as_ref().ok_or_else(|| {
-                    SimError::Input(format!(
+                    PoissonError::Input(format!(
                         "boundary.{}: fixed_value needs `value`",
                         patch.name
                     ))
@@ -101,7 +104,7 @@ pub fn boundary_conditions(
             }
             BoundaryKind::FixedGradient => {
                 let spec = bc.gradient.as_ref().ok_or_else(|| {
-                    SimError::Input(format!(
+                    PoissonError::Input(format!(
                         "boundary.{}: fixed_gradient needs `gradient`",
                         patch.name
                     ))
@@ -116,7 +119,7 @@ pub fn boundary_conditions(
             BoundaryKind::ZeroGradient => BoundaryCondition::ZeroGradient,
             other => {
                 // Case validation rejects flow kinds in a Poisson case; kept as an error.
-                return Err(SimError::Input(format!(
+                return Err(PoissonError::Input(format!(
                     "boundary.{}: {other:?} is not a condition of a scalar field",
                     patch.name
                 )));
@@ -127,7 +130,7 @@ pub fn boundary_conditions(
     field.bcs = bcs;
     if let Some(bad) = field.boundary.iter().position(|v| !v.is_finite()) {
         let f = bad + mesh.n_internal;
-        return Err(SimError::Input(format!(
+        return Err(PoissonError::Input(format!(
             "boundary value of `{}` is not finite at face centre {:?} (patch `{}`)",
             field.name,
             mesh.face_centre[f],
@@ -139,11 +142,11 @@ pub fn boundary_conditions(
 
 impl Poisson {
     /// Builds the field, the operators and the solver (`prefix` selects PETSc options).
-    pub fn new(mesh: &Mesh, case: &Case, prefix: &str) -> Result<Poisson, SimError> {
+    pub fn new(mesh: &Mesh, case: &Case, prefix: &str) -> Result<Poisson, PoissonError> {
         let problem = case
             .poisson
             .clone()
-            .ok_or_else(|| SimError::Input("no [poisson] section".into()))?;
+            .ok_or_else(|| PoissonError::Input("no [poisson] section".into()))?;
         let mut u = ScalarField::new(
             &problem.field,
             mesh,
@@ -153,7 +156,7 @@ impl Poisson {
         let geom = FaceGeometry::new(mesh);
         let lsq = match problem.gradient {
             GradientScheme::LeastSquares => {
-                Some(fvc::LeastSquares::new(mesh).map_err(SimError::Input)?)
+                Some(fvc::LeastSquares::new(mesh).map_err(PoissonError::Input)?)
             }
             GradientScheme::GaussLinear => None,
         };
@@ -163,7 +166,7 @@ impl Poisson {
             .map(|c| problem.source.eval(&mesh.cell_centre[c], 0.0))
             .collect();
         if let Some(c) = f.iter().position(|v| !v.is_finite()) {
-            return Err(SimError::Input(format!(
+            return Err(PoissonError::Input(format!(
                 "poisson.source is not finite at cell {} (centre {:?})",
                 mesh.global_id(c),
                 mesh.cell_centre[c]
@@ -200,7 +203,11 @@ impl Poisson {
     }
 
     /// Solves with deferred non-orthogonal correction; returns the figures.
-    pub fn solve(&mut self, mesh: &Mesh, timers: &mut Timers) -> Result<PoissonReport, SimError> {
+    pub fn solve(
+        &mut self,
+        mesh: &Mesh,
+        timers: &mut Timers,
+    ) -> Result<PoissonReport, PoissonError> {
         let mut report = PoissonReport {
             ksp_type: self.ksp.ksp_type().unwrap_or_default(),
             pc_type: self.ksp.pc_type().unwrap_or_default(),
@@ -226,7 +233,7 @@ impl Poisson {
             let stats = self
                 .ksp
                 .solve(&self.b, &mut self.x)
-                .map_err(|e| SimError::Solver {
+                .map_err(|e| PoissonError::Solver {
                     stage: format!("{} solve {}", self.u.name, k + 1),
                     source: e,
                 })?;
@@ -245,13 +252,11 @@ impl Poisson {
                 .iter()
                 .position(|v| !v.is_finite())
             {
-                return Err(SimError::NonFinite {
+                return Err(PoissonError::NonFinite(NonFinite {
                     stage: format!("{} solve {}", self.u.name, k + 1),
                     field: self.u.name.clone(),
-                    cell: mesh.global_id(c),
-                    element_tag: mesh.element_tag[c],
-                    centre: mesh.cell_centre[c],
-                });
+                    cell: CellRef::of(mesh, c),
+                }));
             }
             self.u.exchange(mesh);
             self.u.update_boundary(mesh);
@@ -306,11 +311,30 @@ impl Poisson {
     }
 }
 
-impl From<LinalgError> for SimError {
-    fn from(e: LinalgError) -> Self {
-        SimError::Solver {
+/// Why the Poisson problem cannot be set up or solved.
+#[derive(Debug, thiserror::Error)]
+pub enum PoissonError {
+    /// The case and the mesh do not fit.
+    #[error("{0}")]
+    Input(String),
+    /// A linear solve or PETSc call failed.
+    #[error("{stage}: {source}")]
+    Solver {
+        /// Where it failed.
+        stage: String,
+        /// PETSc's error.
+        source: LinalgError,
+    },
+    /// The solution is not finite.
+    #[error(transparent)]
+    NonFinite(#[from] NonFinite),
+}
+
+impl From<LinalgError> for PoissonError {
+    fn from(source: LinalgError) -> Self {
+        PoissonError::Solver {
             stage: "linear algebra".into(),
-            source: e,
+            source,
         }
     }
 }

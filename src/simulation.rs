@@ -1,116 +1,42 @@
-//! One run of a case: mesh, effects, solve, output, `summary.json`.
+//! One run of a case: the one time loop.
 //!
-//! Order: parse and validate the case, mesh it (`.geo` → gmsh, cached), read and
-//! distribute the mesh, build the effects the case enables, and only then create the
-//! output folder: bad input never leaves a half-written output behind.
+//! ```text
+//! setup        mesh (a .geo meshed by gmsh, cached), effects built from the case
+//!              (step::Effects), observers; only then the output folder: bad input
+//!              never leaves a half-written output behind
+//! loop         choose dt (step::choose_dt) · step::advance · checks · last good
+//!              state · output at the output times · observers
+//! summary      every effect's and observer's metrics, timers -> summary.json
+//! ```
 //!
-//! PETSc options, strongest first: prefixed options on the command line
-//! (`-u_pc_type gamg`); unprefixed command-line options (`-pc_type gamg`), which apply to
-//! every solver; the case's `[solver.<field>]`; the defaults
-//! ([`crate::linalg::default_poisson_options`]).
+//! A failing step (a solver failure, a non-finite field, a broken constraint: continuity,
+//! the bounds of the liquid fraction, a particle leaving the domain) stops the run with
+//! the stage, the cell or particle and the value named, after writing the last good
+//! state (the start of the failed step) as a final output level. A steady `[poisson]`
+//! case has no time loop: one solve.
 
 use std::collections::BTreeMap;
-use std::hash::{Hash, Hasher};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use mpi::topology::{Communicator, SimpleCommunicator};
-use mpi::traits::*;
 
-use crate::case::{Case, CaseError};
+use crate::case::Case;
+use crate::effect::Metrics;
+pub use crate::error::SimError;
+use crate::io::particles::{ParticleFrame, ParticleWriter};
 use crate::io::xdmf::XdmfWriter;
 use crate::io::Summary;
-use crate::linalg::{self, LinalgError};
+use crate::linalg;
 use crate::mesh::quality::Quality;
-use crate::mesh::{Mesh, MeshError, Vec3};
+use crate::mesh::Mesh;
 use crate::poisson::Poisson;
+pub use crate::setup::{
+    configure_solver, default_out_dir, load_mesh, mesh_file, mesh_file_name, solver_name,
+};
+use crate::setup::{configure_solvers, create_out, load_distributed, write_summary};
+use crate::step::{self, Effects, Snapshot, TimeControl};
 use crate::timers::{process_cpu_seconds, Timers};
-
-/// Why a run stopped. [`SimError::exit_code`] maps it to the CLI's exit status.
-#[derive(Debug, thiserror::Error)]
-pub enum SimError {
-    /// Bad case file.
-    #[error(transparent)]
-    Case(#[from] CaseError),
-    /// Bad mesh file.
-    #[error(transparent)]
-    Mesh(#[from] MeshError),
-    /// Case and mesh do not fit together (e.g. a patch without a condition).
-    #[error("{0}")]
-    Input(String),
-    /// A linear solve or PETSc call failed.
-    #[error("{stage}: {source}")]
-    Solver {
-        /// Where it failed.
-        stage: String,
-        /// PETSc's error.
-        source: LinalgError,
-    },
-    /// A field became NaN or infinite.
-    #[error("{stage}: field `{field}` is not finite in cell {cell} (gmsh element {element_tag}, centre {centre:?})")]
-    NonFinite {
-        /// Where it was detected.
-        stage: String,
-        /// Field name.
-        field: String,
-        /// Global cell id.
-        cell: usize,
-        /// gmsh element tag of the cell.
-        element_tag: usize,
-        /// Cell centre.
-        centre: Vec3,
-    },
-    /// A step broke a constraint the solution must keep.
-    #[error("step {step} (t = {time:.6e}): {constraint} = {value:.3e} exceeds {limit:.1e}; worst in cell {cell} (gmsh element {element_tag}, centre {centre:?})")]
-    Constraint {
-        /// Step number.
-        step: usize,
-        /// Time at the end of the step.
-        time: f64,
-        /// Which constraint (e.g. `continuity error`).
-        constraint: String,
-        /// Its value.
-        value: f64,
-        /// Its limit.
-        limit: f64,
-        /// Global id of the worst cell.
-        cell: usize,
-        /// gmsh tag of the worst cell.
-        element_tag: usize,
-        /// Its centre.
-        centre: Vec3,
-    },
-    /// Writing output failed.
-    #[error("{path}: {source}")]
-    Io {
-        /// File or folder.
-        path: String,
-        /// OS error.
-        source: std::io::Error,
-    },
-    /// XDMF/HDF5 output failed.
-    #[error(transparent)]
-    Output(#[from] crate::io::xdmf::IoError),
-    /// A DEM step failed (names the particle).
-    #[error(transparent)]
-    Dem(#[from] crate::particles::dem::DemError),
-    /// Writing particle output failed.
-    #[error("particle output: {0}")]
-    ParticleOutput(String),
-    /// A validation ended outside its tolerance.
-    #[error("validation: {0}")]
-    Validation(String),
-}
-
-impl SimError {
-    /// 2 for bad input (case, mesh, their combination), 1 for failures while solving.
-    pub fn exit_code(&self) -> i32 {
-        match self {
-            SimError::Case(_) | SimError::Mesh(_) | SimError::Input(_) => 2,
-            _ => 1,
-        }
-    }
-}
 
 /// How to run.
 #[derive(Debug, Clone, Default)]
@@ -126,262 +52,478 @@ pub struct RunOptions {
     pub progress: bool,
 }
 
-/// Writes `summary.json` into `out` on rank 0.
-pub(crate) fn write_summary(summary: &Summary, out: &Path, rank: i32) -> Result<(), SimError> {
-    if rank == 0 {
-        summary.write(out).map_err(|source| SimError::Io {
-            path: out.join("summary.json").display().to_string(),
-            source,
-        })?;
-    }
-    Ok(())
-}
+/// Steps of a particle-only run between two saves of the last good state: the DEM step
+/// is cheap next to a copy of all particles, and its own checks look back 64 steps.
+const DEM_SNAPSHOT_EVERY: usize = 16;
 
-/// The default output folder of a case: `out/<case folder>[-<file stem>]`.
-pub fn default_out_dir(case: &Path) -> PathBuf {
-    let stem = case.file_stem().and_then(|s| s.to_str()).unwrap_or("case");
-    let dir = case
-        .canonicalize()
-        .ok()
-        .and_then(|p| {
-            p.parent()
-                .and_then(|d| d.file_name())
-                .map(|d| d.to_string_lossy().into_owned())
-        })
-        .unwrap_or_else(|| "case".into());
-    if stem == "case" {
-        PathBuf::from("out").join(dir)
-    } else {
-        PathBuf::from("out").join(format!("{dir}-{stem}"))
-    }
-}
-
-fn geo_cache_path(geo: &Path, text: &str, params: &BTreeMap<String, f64>) -> PathBuf {
-    let mut h = std::collections::hash_map::DefaultHasher::new();
-    text.hash(&mut h);
-    for (k, v) in params {
-        k.hash(&mut h);
-        v.to_bits().hash(&mut h);
-    }
-    let stem = geo.file_stem().and_then(|s| s.to_str()).unwrap_or("mesh");
-    let tag: String = params.iter().map(|(k, v)| format!("_{k}{v}")).collect();
-    let base = std::env::var_os("MENISCUS_MESH_CACHE")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| std::env::temp_dir().join("meniscus-meshes"));
-    base.join(format!("{stem}{tag}_{:016x}.msh", h.finish()))
-}
-
-/// The file name of the mesh a case reads — the `.msh` itself, or the cached file its
-/// `.geo` and parameters give — without meshing; `None` if the `.geo` cannot be read.
-pub fn mesh_file_name(case: &Case) -> Option<std::ffi::OsString> {
-    let file = &case.mesh_file;
-    let path = if file.extension().and_then(|e| e.to_str()) == Some("geo") {
-        let text = std::fs::read_to_string(file).ok()?;
-        geo_cache_path(file, &text, &case.mesh_parameters)
-    } else {
-        file.clone()
-    };
-    path.file_name().map(|n| n.to_os_string())
-}
-
-/// The `.msh` file of a case: the file itself, or its `.geo` meshed by gmsh (rank 0,
-/// cached by content and parameters). Collective.
-pub fn mesh_file(case: &Case, comm: &SimpleCommunicator) -> Result<PathBuf, SimError> {
-    let file = &case.mesh_file;
-    if file.extension().and_then(|e| e.to_str()) != Some("geo") {
-        return Ok(file.clone());
-    }
-    let geo_text = std::fs::read_to_string(file).map_err(|e| MeshError::Generate {
-        file: file.display().to_string(),
-        message: e.to_string(),
-    })?;
-    let out = geo_cache_path(file, &geo_text, &case.mesh_parameters);
-    let mut status: i32 = 0;
-    let mut message = String::new();
-    if comm.rank() == 0 && !out.is_file() {
-        if let Some(dir) = out.parent() {
-            let _ = std::fs::create_dir_all(dir);
-        }
-        let tmp = out.with_extension(format!("{}.tmp.msh", std::process::id()));
-        let mut cmd = std::process::Command::new("gmsh");
-        cmd.arg("-3").arg(file);
-        for (k, v) in &case.mesh_parameters {
-            cmd.arg("-setnumber").arg(k).arg(v.to_string());
-        }
-        cmd.args(["-format", "msh41", "-bin", "-v", "2", "-o"])
-            .arg(&tmp);
-        match cmd.output() {
-            Err(e) => {
-                status = 1;
-                message = format!("cannot run gmsh ({e}); install it (ci/setup.sh)");
-            }
-            Ok(o) if !o.status.success() || !tmp.is_file() => {
-                status = 1;
-                message = String::from_utf8_lossy(&o.stderr).trim().to_string()
-                    + String::from_utf8_lossy(&o.stdout).trim();
-            }
-            Ok(_) => {
-                if let Err(e) = std::fs::rename(&tmp, &out) {
-                    status = 1;
-                    message = e.to_string();
-                }
-            }
-        }
-    }
-    comm.process_at_rank(0).broadcast_into(&mut status);
-    if status != 0 {
-        return Err(MeshError::Generate {
-            file: file.display().to_string(),
-            message: if comm.rank() == 0 {
-                message
-            } else {
-                "see rank 0".into()
-            },
-        }
-        .into());
-    }
-    Ok(out)
-}
-
-/// Reads and distributes the case's mesh (with its periodic pairs). Collective.
-pub fn load_mesh(case: &Case, comm: &SimpleCommunicator) -> Result<Mesh, SimError> {
-    let file = mesh_file(case, comm)?;
-    load_distributed(case, &file, comm)
-}
-
-/// Sets the PETSc options of one solver (see the module doc for the precedence).
-/// `defaults` apply last, where nothing else set the option.
-pub fn configure_solver(
-    case: &Case,
-    field: &str,
-    prefix: &str,
-    variant: Option<&str>,
-    defaults: &[(String, Option<String>)],
-) -> Result<(), LinalgError> {
-    let set_if_absent = |name: &str, value: &Option<String>| -> Result<(), LinalgError> {
-        if !linalg::options_has(name) {
-            linalg::options_insert(&[(name.to_string(), value.clone())])?;
-        }
-        Ok(())
-    };
-    // A variant's own options win over everything else for its prefix.
-    if let Some(v) = variant {
-        for (k, val) in linalg::parse_option_string(v) {
-            let name = format!("-{prefix}{}", k.trim_start_matches('-'));
-            linalg::options_insert(&[(name, val)])?;
-        }
-    }
-    for (k, val) in linalg::options_all()? {
-        let bare = k.trim_start_matches('-');
-        let solver_key = ["ksp_", "pc_", "mat_", "mg_"]
-            .iter()
-            .any(|p| bare.starts_with(p));
-        if solver_key {
-            set_if_absent(&format!("-{prefix}{bare}"), &val)?;
-        }
-    }
-    for (k, val) in case.solver_options(field, prefix) {
-        set_if_absent(&k, &val)?;
-    }
-    for (k, val) in defaults {
-        set_if_absent(k, val)?;
-    }
-    Ok(())
-}
-
-/// What `meniscus check` prints.
-#[derive(Debug, serde::Serialize)]
-pub struct CheckReport {
-    /// Effects that would be built.
-    pub effects: Vec<&'static str>,
-    /// Mesh file read.
-    pub mesh: String,
-    /// Patches and their conditions.
-    pub patches: Vec<(String, String, usize)>,
-    /// Mesh size and quality.
-    pub quality: Quality,
-}
-
-/// Validates a case and its mesh without solving (collective).
-pub fn check(case: &Case, comm: &SimpleCommunicator) -> Result<CheckReport, SimError> {
-    let msh = mesh_file(case, comm)?;
-    let mesh = load_distributed(case, &msh, comm)?;
-    let quality = Quality::of(&mesh);
-    if case.flow.is_some() {
-        // Resolving the conditions checks every patch has one and every value parses.
-        crate::flow::boundary::FlowBoundaries::new(&mesh, case)?;
-        let patches = mesh
-            .patches
-            .iter()
-            .map(|patch| {
-                let kind = case
-                    .boundary_for(&patch.name)
-                    .map(|b| match b.contact_angle {
-                        Some(theta) => format!("{} (contact angle {theta} deg)", b.kind.name()),
-                        None => b.kind.name().to_string(),
-                    })
-                    .unwrap_or_default();
-                (patch.name.clone(), kind, mesh.sum_usize(patch.len))
-            })
-            .collect();
-        return Ok(CheckReport {
-            effects: case.effects(),
-            mesh: mesh.source.display().to_string(),
-            patches,
-            quality,
+/// The step limits of a case: `[flow]`'s `[time]`, a prescribed flow's, or a
+/// particle-only run's (its DEM step fitted to the output interval).
+fn time_control(case: &Case, fx: &mut Effects) -> Result<TimeControl, SimError> {
+    if let Some(f) = &case.flow {
+        return Ok(TimeControl {
+            end_time: f.end_time,
+            dt: f.dt,
+            adaptive: f.max_courant.is_some(),
+            max_dt: f.max_dt,
+            write_interval: f.write_interval,
         });
     }
-    // Building the boundary conditions checks every patch has one.
-    let p = case
-        .poisson
+    if let Some((_, k)) = case
+        .free_surface
         .as_ref()
-        .ok_or_else(|| SimError::Input("no effect".into()))?;
-    let mut u = crate::fields::ScalarField::new(
-        &p.field,
-        &mesh,
-        vec![crate::fields::BoundaryCondition::ZeroGradient; mesh.patches.len()],
-    );
-    crate::poisson::boundary_conditions(&mesh, case, p.exact.as_ref(), &mut u)?;
-    let patches = mesh
-        .patches
-        .iter()
-        .zip(&u.bcs)
-        .map(|(patch, bc)| {
-            (
-                patch.name.clone(),
-                bc.name().to_string(),
-                mesh.sum_usize(patch.len),
-            )
-        })
-        .collect();
-    Ok(CheckReport {
-        effects: case.effects(),
-        mesh: mesh.source.display().to_string(),
-        patches,
-        quality,
+        .and_then(|fs| fs.kinematic.as_ref())
+    {
+        return Ok(TimeControl {
+            end_time: k.end_time,
+            dt: k.limits.dt,
+            adaptive: k.limits.max_courant.is_some(),
+            max_dt: k.limits.max_dt,
+            write_interval: k.write_interval,
+        });
+    }
+    let end_time = case
+        .file
+        .time
+        .as_ref()
+        .map(|t| *t.end_time.get_ref())
+        .ok_or_else(|| SimError::Input("no [time] end_time".into()))?;
+    let p = fx
+        .particles
+        .as_mut()
+        .ok_or_else(|| SimError::Input("the case has no transient effect".into()))?;
+    let interval = p.fit_step_to_output(end_time);
+    Ok(TimeControl {
+        end_time,
+        dt: p.dem.dt,
+        adaptive: false,
+        max_dt: p.dem.dt,
+        write_interval: Some(interval),
     })
+}
+
+/// The field and particle writers of a run.
+struct Output {
+    dir: PathBuf,
+    fields: Option<XdmfWriter>,
+    particles: Option<ParticleWriter>,
+    /// Time of the last level written.
+    last: f64,
+}
+
+impl Output {
+    /// Creates the output folder and the writers (collective): fields if the case has a
+    /// mesh and writes them (`--no-fields`, `[output] fields`); particle frames on rank
+    /// 0 as `[particles.output]` asks (a coupled run writes them with the fields unless
+    /// told to write nothing).
+    fn open(
+        case: &Case,
+        opts: &RunOptions,
+        mesh: Option<&Mesh>,
+        fx: &Effects,
+        comm: &SimpleCommunicator,
+    ) -> Result<Output, SimError> {
+        let dir = opts
+            .out
+            .clone()
+            .unwrap_or_else(|| default_out_dir(&case.path));
+        create_out(&dir, comm)?;
+        let write_fields = opts.write_fields.unwrap_or(case.file.output.fields);
+        let fields = match mesh {
+            Some(mesh) if write_fields => Some(XdmfWriter::create(mesh, &dir, "fields")?),
+            _ => None,
+        };
+        let particles = match &fx.particles {
+            Some(p) if comm.rank() == 0 => {
+                let write = if p.coupled {
+                    opts.write_fields != Some(false)
+                } else {
+                    write_fields
+                };
+                if write && (p.output.csv || p.output.xdmf) {
+                    Some(
+                        ParticleWriter::create(&dir, p.output.csv, p.output.xdmf)
+                            .map_err(|e| SimError::ParticleOutput(e.to_string()))?,
+                    )
+                } else {
+                    None
+                }
+            }
+            _ => None,
+        };
+        Ok(Output {
+            dir,
+            fields,
+            particles,
+            last: f64::NEG_INFINITY,
+        })
+    }
+
+    /// One output level at time `t`: the effects' cell fields, the particle frame.
+    fn write(&mut self, mesh: Option<&Mesh>, fx: &mut Effects, t: f64) -> Result<(), SimError> {
+        if let (Some(w), Some(mesh)) = (self.fields.as_mut(), mesh) {
+            let f = fx.output(mesh);
+            let scalars: Vec<(&str, &[f64])> = f
+                .scalars
+                .iter()
+                .map(|(n, v)| (n.as_str(), v.as_slice()))
+                .collect();
+            let vectors: Vec<(&str, &[crate::mesh::Vec3])> = f
+                .vectors
+                .iter()
+                .map(|(n, v)| (n.as_str(), v.as_slice()))
+                .collect();
+            w.write(t, &scalars, &vectors)?;
+        }
+        if let Some(p) = fx.particles.as_mut() {
+            let packing = if self.particles.is_some() {
+                p.packing_fraction().map_err(SimError::Input)?
+            } else {
+                None
+            };
+            if let Some(w) = self.particles.as_mut() {
+                let scalars: Vec<(&str, &[f64])> = match &packing {
+                    Some(v) => vec![("packing_fraction", v.as_slice())],
+                    None => vec![],
+                };
+                let dem = &p.dem;
+                let d = &dem.particles;
+                w.write(&ParticleFrame {
+                    step: dem.step,
+                    // A coupled frame has the flow's time (the DEM's clock sums its
+                    // sub-steps to it).
+                    time: if p.coupled { t } else { dem.time },
+                    id: &d.id,
+                    radius: &d.radius,
+                    material: &d.material,
+                    position: &d.x,
+                    velocity: &d.v,
+                    omega: &d.w,
+                    force: &d.f,
+                    scalars: &scalars,
+                })
+                .map_err(|e| SimError::ParticleOutput(e.to_string()))?;
+                p.stats.frames += 1;
+            }
+        }
+        self.last = t;
+        Ok(())
+    }
+
+    /// Closes the particle writer (the fields' writer closes on drop).
+    fn finish(&mut self) -> Result<(), SimError> {
+        if let Some(w) = self.particles.take() {
+            w.finish()
+                .map_err(|e| SimError::ParticleOutput(e.to_string()))?;
+        }
+        Ok(())
+    }
 }
 
 /// Runs a case: solve, write fields and `summary.json`. Collective.
 pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<Summary, SimError> {
-    if let Some(fs) = &case.free_surface {
-        return if fs.kinematic.is_some() {
-            crate::interface::kinematic::run(case, comm, opts)
-        } else {
-            crate::interface::two_phase::run(case, comm, opts)
-        };
-    }
-    if case.file.coupling.is_some() {
-        return crate::coupling::run::run(case, comm, opts);
-    }
-    if case.file.particles.is_some() {
-        return crate::particles::run::run(case, comm, opts);
-    }
-    if case.flow.is_some() {
-        return run_flow(case, comm, opts);
+    if case.poisson.is_some() {
+        return run_steady(case, comm, opts);
     }
     let rank = comm.rank();
-    let (mesh, quality, mut timers, (t0, cpu0)) = start_run(case, comm)?;
+    // Meshing a .geo is not part of the run's cost (cached).
+    let msh = match &case.file.mesh {
+        Some(_) => Some(mesh_file(case, comm)?),
+        None => None,
+    };
+    let started = (Instant::now(), process_cpu_seconds());
+    let mut timers = Timers::default();
+    let on_mesh = case.flow.is_some() || case.free_surface.is_some();
+    let mesh = match (&msh, on_mesh) {
+        (Some(msh), true) => {
+            let _t = timers.scope("mesh");
+            Some(load_distributed(case, msh, comm)?)
+        }
+        _ => None,
+    };
+    let mesh = mesh.as_ref();
+    let quality = mesh.map(Quality::of);
+    // Walls made of mesh patches and the particles' domain come from the mesh as read.
+    let raw = match (&msh, &case.file.particles) {
+        (Some(msh), Some(_)) => Some(
+            crate::mesh::gmsh::read_gmsh(msh)
+                .map_err(|e| SimError::Mesh(crate::mesh::MeshError::from(e)))?,
+        ),
+        _ => None,
+    };
+    configure_solvers(case)?;
+    let mut fx = Effects::build(case, mesh, raw.as_ref(), comm, &mut timers)?;
+    drop(raw);
+    let time = time_control(case, &mut fx)?;
+    log_start(mesh, &fx, &time, quality.as_ref(), rank);
+    fx.start(mesh)?;
+
+    let mut out = Output::open(case, opts, mesh, &fx, comm)?;
+    let mut observers = crate::observe::from_case(case, mesh, &fx);
+    {
+        let _t = timers.scope("output");
+        out.write(mesh, &mut fx, 0.0)?;
+    }
+    for o in observers.iter_mut() {
+        o.sample(mesh, &fx, 0.0, 0);
+    }
+
+    let interval = time.write_interval.unwrap_or(time.end_time);
+    let mut next_write = interval.min(time.end_time);
+    let (mut t, mut dt, mut steps) = (0.0f64, time.dt, 0usize);
+    let mut max_courant = 0.0f64;
+    let mut last_good = Snapshot::default();
+    let snapshot_every = if mesh.is_none() {
+        DEM_SNAPSHOT_EVERY
+    } else {
+        1
+    };
+    let loop_start = Instant::now();
+    let mut last_log = Instant::now();
+    let mut limited_by: BTreeMap<&'static str, usize> = BTreeMap::new();
+    let failed = loop {
+        if t >= time.end_time * (1.0 - 1e-12) {
+            break None;
+        }
+        if steps % snapshot_every == 0 {
+            fx.snapshot(t, &mut last_good);
+        }
+        let limits = if time.adaptive {
+            fx.dt_limits(mesh, dt)
+        } else {
+            Vec::new()
+        };
+        let size = step::choose_dt(&time, &limits, dt, next_write - t);
+        let report = match step::advance(mesh, &mut fx, t, size.dt, steps + 1, &mut timers) {
+            Ok(r) => r,
+            Err(e) => break Some(e),
+        };
+        t += size.dt;
+        steps += 1;
+        *limited_by.entry(size.limit).or_default() += 1;
+        // A step shortened to land on an output time does not shrink the next one.
+        if time.adaptive {
+            dt = size.target;
+        }
+        max_courant = max_courant.max(report.courant);
+        for o in observers.iter_mut() {
+            o.sample(mesh, &fx, t, steps);
+        }
+        if opts.progress
+            && (last_log.elapsed().as_secs_f64() > 2.0 || t >= time.end_time * (1.0 - 1e-12))
+        {
+            log_step(steps, t, &size, &report, &fx, rank);
+            last_log = Instant::now();
+        }
+        if t >= next_write * (1.0 - 1e-12) {
+            let _t = timers.scope("output");
+            if let Err(e) = out.write(mesh, &mut fx, t) {
+                break Some(e);
+            }
+            next_write = (next_write + interval).min(time.end_time);
+        }
+    };
+    if let Some(e) = failed {
+        // Keep the last good state on disk, then report.
+        if last_good.valid && last_good.time > out.last {
+            fx.restore(mesh, &last_good);
+            let _ = out.write(mesh, &mut fx, last_good.time);
+        }
+        let _ = out.finish();
+        crate::log0!(
+            rank,
+            "meniscus: run stopped; the last good state (t = {:.6e}) is in {}",
+            last_good.time,
+            out.dir.display()
+        );
+        return Err(e);
+    }
+    if let Some(p) = &fx.particles {
+        p.check_finite()?;
+    }
+    let loop_s = loop_start.elapsed().as_secs_f64();
+    out.finish()?;
+
+    let mut metrics = Metrics::new();
+    metrics.insert("steps".to_string(), steps as f64);
+    metrics.insert("end_time".to_string(), t);
+    metrics.insert("loop_s".to_string(), loop_s);
+    metrics.insert("dt".to_string(), time.dt);
+    for (why, n) in &limited_by {
+        metrics.insert(
+            format!("dt_limited_by_{}", why.replace(' ', "_")),
+            *n as f64,
+        );
+    }
+    if let (Some(mesh), Some(q)) = (mesh, &quality) {
+        metrics.insert(
+            "cell_steps_per_s".to_string(),
+            mesh.n_global as f64 * steps as f64 / loop_s.max(1e-12),
+        );
+        metrics.insert("max_courant".to_string(), max_courant);
+        metrics.insert("h".to_string(), (q.volume / mesh.n_global as f64).cbrt());
+    }
+    fx.metrics(mesh, t, &mut metrics);
+    for o in observers.iter_mut() {
+        o.finish(mesh, &fx, t, &out.dir, rank as usize, &mut metrics)
+            .map_err(|e| match e {
+                crate::observe::ObserveError::Io { path, source } => SimError::Io { path, source },
+                crate::observe::ObserveError::Input(m) => SimError::Input(m),
+            })?;
+    }
+    crate::observe::settling::after_output(case, &out.dir, &mut metrics);
+    let mut solvers = BTreeMap::new();
+    if fx.flow.is_some() {
+        solvers.insert("U".to_string(), solver_name("U_"));
+        solvers.insert("p".to_string(), solver_name("p_"));
+    }
+    let summary = summarise(
+        case,
+        mesh,
+        started,
+        metrics,
+        &timers,
+        solvers,
+        quality.as_ref(),
+        comm,
+    );
+    drop(out);
+    write_summary(&summary, &opts_out(case, opts), rank)?;
+    Ok(summary)
+}
+
+fn opts_out(case: &Case, opts: &RunOptions) -> PathBuf {
+    opts.out
+        .clone()
+        .unwrap_or_else(|| default_out_dir(&case.path))
+}
+
+/// The run's first line: the effects, the mesh, the particles, the step.
+fn log_start(
+    mesh: Option<&Mesh>,
+    fx: &Effects,
+    time: &TimeControl,
+    quality: Option<&Quality>,
+    rank: i32,
+) {
+    let mut what = vec![fx.names().join(" + ")];
+    if let (Some(mesh), Some(q)) = (mesh, quality) {
+        what.push(format!(
+            "{} cells on {} rank(s), max non-orthogonality {:.1} deg",
+            mesh.n_global,
+            mesh.size(),
+            q.max_non_orthogonality
+        ));
+    }
+    if let Some(fs) = &fx.free_surface {
+        let v0 = fs.stats.initial_volume;
+        match fs.phases {
+            Some(ph) => what.push(format!(
+                "liquid volume {v0:.6e} m3, density ratio {}",
+                ph.rho_l / ph.rho_g
+            )),
+            None => what.push(format!("liquid volume {v0:.6e} m3")),
+        }
+    }
+    if let Some(p) = &fx.particles {
+        let dem = &p.dem;
+        what.push(format!(
+            "{} particles, {} walls{}, DEM dt {:.4e} s ({})",
+            dem.particles.len(),
+            dem.walls.len(),
+            if dem.van_der_waals.is_some() {
+                ", van der Waals"
+            } else {
+                ""
+            },
+            if p.coupled { p.dt_max } else { dem.dt },
+            p.dt_reason
+        ));
+    }
+    what.push(format!(
+        "{} dt {:.3e} s to t = {:.4e} s",
+        if time.adaptive { "first" } else { "fixed" },
+        time.dt,
+        time.end_time
+    ));
+    crate::log0!(rank, "meniscus: {}", what.join("; "));
+}
+
+/// A progress line: the step, its size and why, and each effect's figures.
+fn log_step(
+    steps: usize,
+    t: f64,
+    size: &step::StepSize,
+    report: &step::StepReport,
+    fx: &Effects,
+    rank: i32,
+) {
+    let mut line = format!(
+        "step {steps:>6}  t = {t:.5e}  dt = {:.3e} ({})",
+        size.dt, size.why
+    );
+    if let Some(r) = &report.flow {
+        line += &format!(
+            "  Co = {:.3}  continuity = {:.2e}  its U {} p {}",
+            r.courant, r.continuity, r.u_iterations, r.p_iterations
+        );
+    }
+    if let Some(fs) = &fx.free_surface {
+        if let Some(a) = &fs.last {
+            line += &format!(
+                "  alpha in [{:.2e}, 1 + {:.2e}]  volume change {:.1e}",
+                a.min,
+                a.max - 1.0,
+                report.volume_change.unwrap_or(0.0)
+            );
+        }
+    }
+    if let Some(pr) = &report.correction {
+        line += &format!(
+            "  corrected continuity = {:.2e}  phi_r its {}",
+            pr.continuity, pr.iterations
+        );
+    }
+    if let Some(p) = &fx.particles {
+        let dem = &p.dem;
+        if p.coupled {
+            if let Some(k) = dem.index_of(0) {
+                let x = dem.particles.x[k];
+                let v = dem.particles.v[k];
+                let f = dem.particles.f_ext[k];
+                line += &format!(
+                    "  particle 0: z = {:.5e} vz = {:.4e} Fz = {:.3e}",
+                    x.z, v.z, f.z
+                );
+            }
+        } else {
+            line += &format!(
+                "  contacts {} + {} wall, KE {:.4e} J, max overlap {:.2e} R",
+                dem.stats.contacts,
+                dem.stats.wall_contacts,
+                dem.kinetic_energy(),
+                dem.stats.max_overlap_ratio
+            );
+        }
+    }
+    crate::log0!(rank, "{line}");
+}
+
+/// A steady `[poisson]` case: one solve (with its deferred corrections), the fields and
+/// `summary.json`.
+fn run_steady(
+    case: &Case,
+    comm: &SimpleCommunicator,
+    opts: &RunOptions,
+) -> Result<Summary, SimError> {
+    let rank = comm.rank();
+    let msh = mesh_file(case, comm)?;
+    let started = (Instant::now(), process_cpu_seconds());
+    let mut timers = Timers::default();
+    let mesh = {
+        let _t = timers.scope("mesh");
+        load_distributed(case, &msh, comm)?
+    };
+    let quality = Quality::of(&mesh);
     crate::log0!(
         rank,
         "meniscus: {} cells on {} rank(s), max non-orthogonality {:.1} deg",
@@ -389,7 +531,6 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         mesh.size(),
         quality.max_non_orthogonality
     );
-
     let p = case
         .poisson
         .as_ref()
@@ -419,18 +560,9 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     }
     let report = poisson.solve(&mesh, &mut timers)?;
 
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| default_out_dir(&case.path));
+    let out = opts_out(case, opts);
     let write_fields = opts.write_fields.unwrap_or(case.file.output.fields);
-    if rank == 0 {
-        std::fs::create_dir_all(&out).map_err(|source| SimError::Io {
-            path: out.display().to_string(),
-            source,
-        })?;
-    }
-    comm.barrier();
+    create_out(&out, comm)?;
     if write_fields {
         let _t = timers.scope("output");
         let mut writer = XdmfWriter::create(&mesh, &out, "fields")?;
@@ -479,414 +611,230 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         p.field.clone(),
         format!("{}+{}", report.ksp_type, report.pc_type),
     )]);
-    let summary = summarise(case, &mesh, (t0, cpu0), metrics, &timers, solvers, &quality);
+    let summary = summarise(
+        case,
+        Some(&mesh),
+        started,
+        metrics,
+        &timers,
+        solvers,
+        Some(&quality),
+        comm,
+    );
     write_summary(&summary, &out, rank)?;
     Ok(summary)
 }
 
-/// The run's output folder (`--out`, or the case's default), created, and the field
-/// writer if fields are to be written (`--no-fields` / `[output] fields`). Collective.
-pub(crate) fn open_output(
-    case: &Case,
-    opts: &RunOptions,
-    mesh: &Mesh,
-    comm: &SimpleCommunicator,
-) -> Result<(PathBuf, Option<XdmfWriter>), SimError> {
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| default_out_dir(&case.path));
-    create_out(&out, comm)?;
-    let writer = if opts.write_fields.unwrap_or(case.file.output.fields) {
-        Some(XdmfWriter::create(mesh, &out, "fields")?)
-    } else {
-        None
-    };
-    Ok((out, writer))
+/// What `meniscus check` found: the text it prints.
+#[derive(Debug)]
+pub struct CheckReport {
+    /// Effects that would be built.
+    pub effects: Vec<&'static str>,
+    /// The lines to print.
+    pub lines: Vec<String>,
 }
 
-pub(crate) fn create_out(out: &Path, comm: &SimpleCommunicator) -> Result<(), SimError> {
-    if comm.rank() == 0 {
-        std::fs::create_dir_all(out).map_err(|source| SimError::Io {
-            path: out.display().to_string(),
-            source,
-        })?;
+/// Validates a case without solving: reads and distributes its mesh, builds every effect
+/// it enables (every section is checked: boundary conditions against the mesh's patches,
+/// the free surface, the particles' scene, the coupling) and reports what would be
+/// solved. Collective.
+pub fn check(case: &Case, comm: &SimpleCommunicator) -> Result<CheckReport, SimError> {
+    let msh = match &case.file.mesh {
+        Some(_) => Some(mesh_file(case, comm)?),
+        None => None,
+    };
+    let mesh = match &msh {
+        Some(msh) => Some(load_distributed(case, msh, comm)?),
+        None => None,
+    };
+    let mut lines = vec![
+        format!("case:      {}", case.path.display()),
+        format!("effects:   {}", case.effects().join(", ")),
+    ];
+    if let Some(p) = &case.poisson {
+        lines.push(format!(
+            "solves:    -div({} grad {f}) = {}   (exact: {})",
+            p.diffusivity,
+            p.source.text(),
+            p.exact.as_ref().map_or("none", |e| e.text()),
+            f = p.field
+        ));
     }
-    comm.barrier();
-    Ok(())
-}
-
-/// A transient flow run: time loop, periodic output, diagnostics, `summary.json`.
-/// On a non-finite field or a failed solve, the last good state (the start of the
-/// failed step) is written as a final output level before the error is returned.
-fn run_flow(
-    case: &Case,
-    comm: &SimpleCommunicator,
-    opts: &RunOptions,
-) -> Result<Summary, SimError> {
-    let rank = comm.rank();
-    let settings = case
-        .flow
-        .clone()
-        .ok_or_else(|| SimError::Input("no [flow] section".into()))?;
-    let (mesh, quality, mut timers, (t0, cpu0)) = start_run(case, comm)?;
-    configure_flow_solvers(case)?;
-    let mut flow = {
-        let _t = timers.scope("setup");
-        crate::flow::Flow::new(&mesh, case)?
-    };
-    crate::log0!(
-        rank,
-        "meniscus: flow on {} cells, {} rank(s); max non-orthogonality {:.1} deg",
-        mesh.n_global,
-        mesh.size(),
-        quality.max_non_orthogonality
-    );
-
-    let (out, mut writer) = open_output(case, opts, &mesh, comm)?;
-    let write = |writer: &mut Option<XdmfWriter>,
-                 flow: &crate::flow::Flow,
-                 t: f64|
-     -> Result<(), SimError> {
-        if let Some(w) = writer.as_mut() {
-            let u = flow.u.values[..mesh.n_owned].to_vec();
-            let p = flow.pressure(&mesh);
-            w.write(t, &[("p", &p)], &[("U", &u)])?;
-        }
-        Ok(())
-    };
-    write(&mut writer, &flow, 0.0)?;
-    let mut last_written = 0.0;
-
-    let mut t = 0.0;
-    let mut dt = settings.dt;
-    let mut next_write = settings
-        .write_interval
-        .unwrap_or(settings.end_time)
-        .min(settings.end_time);
-    let (mut max_co, mut max_cont) = (0.0f64, 0.0f64);
-    let (mut u_its, mut p_its, mut p_solves) = (0i64, 0i64, 0usize);
-    let (mut p_solve_s, mut u_solve_s) = (0.0, 0.0);
-    let loop_start = Instant::now();
-    let mut last_log = Instant::now();
-    let mut last_good = (
-        flow.u.values.clone(),
-        flow.p.values.clone(),
-        flow.phi.clone(),
-    );
-    while t < settings.end_time * (1.0 - 1e-12) {
-        let until = next_write - t;
-        let step = crate::step::choose_dt(&flow, &mesh, &settings, dt, until);
-        let (step_dt, why) = (step.dt, step.why);
-        let result = crate::step::advance(&mut flow, &mesh, step_dt, &mut timers).and_then(|r| {
-            if r.continuity > settings.max_continuity_error {
-                let (cell, element_tag, centre) = flow.worst_divergence(&mesh);
-                return Err(SimError::Constraint {
-                    step: flow.steps(),
-                    time: t + step_dt,
-                    constraint: "continuity error".into(),
-                    value: r.continuity,
-                    limit: settings.max_continuity_error,
-                    cell,
-                    element_tag,
-                    centre,
-                });
-            }
-            Ok(r)
-        });
-        let report = match result {
-            Ok(r) => r,
-            Err(e) => {
-                // Keep the last good state on disk, then report.
-                flow.u.values = last_good.0;
-                flow.p.values = last_good.1;
-                flow.phi = last_good.2;
-                if t > last_written {
-                    let _ = write(&mut writer, &flow, t);
-                }
-                crate::log0!(
-                    rank,
-                    "meniscus: run stopped; the last good fields (t = {t:.6e}) are in {}",
-                    out.display()
-                );
-                return Err(e);
-            }
+    if let Some(mesh) = &mesh {
+        let q = Quality::of(mesh);
+        lines.push(format!("mesh:      {}", mesh.source.display()));
+        lines.push(format!(
+            "cells:     {}   interior faces {}   boundary faces {}   volume {:.6e}",
+            q.cells, q.interior_faces, q.boundary_faces, q.volume
+        ));
+        lines.push(format!(
+            "quality:   non-orthogonality max {:.2} deg mean {:.2} deg; skewness max {:.3}; volume ratio max {:.3}; cell volume {:.3e}..{:.3e}",
+            q.max_non_orthogonality,
+            q.mean_non_orthogonality,
+            q.max_skewness,
+            q.max_volume_ratio,
+            q.min_volume,
+            q.max_volume
+        ));
+    }
+    if let Some(f) = &case.flow {
+        lines.push(format!(
+            "solves:    incompressible flow, rho {} mu {}, {:?} time, {:?} convection, {} PISO correctors x {} outer, dt {} to t = {}",
+            f.density, f.viscosity, f.time_scheme, f.convection, f.correctors, f.outer_correctors, f.dt, f.end_time
+        ));
+    }
+    if let Some(fs) = &case.free_surface {
+        let phases = match fs.gas {
+            Some((rho, mu)) => format!("liquid as [flow], gas rho {rho} mu {mu}"),
+            None => "prescribed velocity (kinematic)".to_string(),
         };
-        t += step_dt;
-        // A step shortened to land on an output time does not shrink the next one.
-        if settings.max_courant.is_some() {
-            dt = step.target;
-        }
-        max_co = max_co.max(report.courant);
-        max_cont = max_cont.max(report.continuity);
-        u_its += report.u_iterations as i64;
-        p_its += report.p_iterations as i64;
-        p_solves += report.p_solves;
-        p_solve_s += report.p_solve_s;
-        u_solve_s += report.u_solve_s;
-        if opts.progress
-            && (last_log.elapsed().as_secs_f64() > 2.0 || t >= settings.end_time * (1.0 - 1e-12))
-        {
-            crate::log0!(
-                rank,
-                "step {:>6}  t = {t:.5e}  dt = {step_dt:.3e} ({})  Co = {:.3}  continuity = {:.2e}  its U {} p {}",
-                flow.steps(),
-                why.name(),
-                report.courant,
-                report.continuity,
-                report.u_iterations,
-                report.p_iterations
-            );
-            last_log = Instant::now();
-        }
-        if t >= next_write * (1.0 - 1e-12) {
-            let _t = timers.scope("output");
-            write(&mut writer, &flow, t)?;
-            last_written = t;
-            next_write = (next_write + settings.write_interval.unwrap_or(settings.end_time))
-                .min(settings.end_time);
-        }
-        last_good.0.clone_from(&flow.u.values);
-        last_good.1.clone_from(&flow.p.values);
-        last_good.2.clone_from(&flow.phi);
+        let tension = match fs.surface_tension {
+            Some(sigma) => format!(
+                "sigma {sigma}, curvature filter {} passes, capillary C_dt {}",
+                fs.curvature_filter, fs.capillary_dt_factor
+            ),
+            None => "no surface tension".to_string(),
+        };
+        lines.push(format!(
+            "free surface: {phases}; compression {}, {:?} transport; {tension}",
+            fs.compression, fs.time_scheme
+        ));
     }
-    let loop_s = loop_start.elapsed().as_secs_f64();
-    let steps = flow.steps();
-
-    let mut metrics = time_loop_metrics(&mesh, steps, t, loop_s, max_co);
-    metrics.insert("max_continuity_error".to_string(), max_cont);
-    metrics.insert("kinetic_energy".to_string(), flow.kinetic_energy(&mesh));
-    metrics.insert(
-        "u_iterations_per_step".to_string(),
-        u_its as f64 / steps.max(1) as f64,
-    );
-    metrics.insert(
-        "p_iterations_per_solve".to_string(),
-        p_its as f64 / p_solves.max(1) as f64,
-    );
-    metrics.insert("p_solve_s".to_string(), p_solve_s);
-    metrics.insert("u_solve_s".to_string(), u_solve_s);
-    metrics.insert(
-        "h".to_string(),
-        (quality.volume / mesh.n_global as f64).cbrt(),
-    );
-    if let Some(e) = flow.velocity_error(&mesh, t) {
-        metrics.insert("velocity_l2_error".to_string(), e);
-    }
-    if let Some(e) = flow.kinetic_energy_error(&mesh, t) {
-        metrics.insert("kinetic_energy_error".to_string(), e);
-    }
-    metrics.insert("dt".to_string(), settings.dt);
-    compare_with_references(case, &mesh, &flow, &mut metrics)?;
-    let solvers = BTreeMap::from([
-        ("U".to_string(), solver_name("U_")),
-        ("p".to_string(), solver_name("p_")),
-    ]);
-    let summary = summarise(case, &mesh, (t0, cpu0), metrics, &timers, solvers, &quality);
-    drop(writer);
-    write_summary(&summary, &out, rank)?;
-    Ok(summary)
-}
-
-/// The metrics of every time loop: steps, end time, loop wall time, cell-steps per
-/// second and the largest Courant number.
-pub(crate) fn time_loop_metrics(
-    mesh: &Mesh,
-    steps: usize,
-    t: f64,
-    loop_s: f64,
-    max_courant: f64,
-) -> BTreeMap<String, f64> {
-    BTreeMap::from([
-        ("steps".to_string(), steps as f64),
-        ("end_time".to_string(), t),
-        ("loop_s".to_string(), loop_s),
-        (
-            "cell_steps_per_s".to_string(),
-            mesh.n_global as f64 * steps as f64 / loop_s.max(1e-12),
-        ),
-        ("max_courant".to_string(), max_courant),
-    ])
-}
-
-pub(crate) fn solver_name(prefix: &str) -> String {
-    let ksp = linalg::options_get_string(&format!("-{prefix}ksp_type")).unwrap_or_default();
-    let pc = linalg::options_get_string(&format!("-{prefix}pc_type")).unwrap_or_default();
-    format!("{ksp}+{pc}")
-}
-
-/// PETSc options of the flow solvers: momentum `U_` (BiCGStab + block Jacobi/ILU),
-/// pressure `p_` (CG + BoomerAMG, true-residual norm so that the continuity error is
-/// what the tolerance bounds).
-pub(crate) fn configure_flow_solvers(case: &Case) -> Result<(), SimError> {
-    let opt = |k: &str, v: &str| (k.to_string(), Some(v.to_string()));
-    let u_defaults = [
-        opt("-U_ksp_type", "bcgs"),
-        opt("-U_pc_type", "bjacobi"),
-        opt("-U_ksp_rtol", "1e-8"),
-    ];
-    let forced = case
-        .file
-        .coupling
-        .as_ref()
-        .is_some_and(|c| c.forcing == crate::case::ForcingKind::Implicit);
-    // With resolved particles the coupling correction (Eq. 42, its own rtol 1e-10)
-    // follows every flow step and makes the flux divergence free whatever the pressure
-    // left: 1e-6 there halved the pressure time of the DKT case (58k cells, 5 steps:
-    // 6.9 s -> 3.8 s, the correction 3.7 s -> 4.4 s; particle velocity changed by 2e-8).
-    let mut p_defaults = vec![
-        opt("-p_ksp_norm_type", "unpreconditioned"),
-        opt("-p_ksp_rtol", if forced { "1e-6" } else { "1e-12" }),
-    ];
-    if forced {
-        // Nearly rigid forced cells make the pressure matrix nearly singular in blocks;
-        // BoomerAMG then returned indefinite preconditioners now and then on graded
-        // meshes (CG: DIVERGED_INDEFINITE_PC, GMRES: breakdown). Smoothed aggregation
-        // with Chebyshev smoothing stays SPD.
-        p_defaults.push(opt("-p_pc_type", "gamg"));
-    } else {
-        p_defaults.extend(linalg::poisson_options("p_"));
-    }
-    configure_solver(case, "U", "U_", None, &u_defaults)?;
-    configure_solver(case, "p", "p_", None, &p_defaults)?;
-    Ok(())
-}
-
-/// Reads and distributes the mesh with the case's periodic pairs.
-fn load_distributed(case: &Case, msh: &Path, comm: &SimpleCommunicator) -> Result<Mesh, SimError> {
-    let pairs: Vec<crate::mesh::periodic::PeriodicPair> = case
-        .file
-        .mesh
-        .iter()
-        .flat_map(|m| m.periodic.iter())
-        .map(|[a, b]| crate::mesh::periodic::PeriodicPair::new(a, b))
-        .collect();
-    let boxes: &[crate::mesh::refine::RefineBox] =
-        case.file.mesh.as_ref().map_or(&[], |m| &m.refine[..]);
-    if boxes.is_empty() {
-        return Ok(Mesh::read_periodic(msh, comm, &pairs)?);
-    }
-    let raw = crate::mesh::gmsh::read_gmsh(msh).map_err(MeshError::from)?;
-    let raw = crate::mesh::refine::refine(&raw, boxes)
-        .map_err(|e| SimError::Input(format!("{}: {e}", case.path.display())))?;
-    Ok(Mesh::distribute_periodic(&raw, comm, &pairs)?)
-}
-
-/// Evaluates the case's `[[compare]]` sections against the final fields.
-fn compare_with_references(
-    case: &Case,
-    mesh: &Mesh,
-    flow: &crate::flow::Flow,
-    metrics: &mut BTreeMap<String, f64>,
-) -> Result<(), SimError> {
-    let dir = case.path.parent().unwrap_or(Path::new("."));
-    let lsq = crate::discretisation::fvc::LeastSquares::new(mesh).map_err(SimError::Input)?;
-    for c in &case.file.compare {
-        let data = crate::probe::read_columns(&dir.join(&c.file), &c.position, &c.value)
-            .map_err(SimError::Input)?;
-        let field = if c.field == "p" {
-            flow.pressure_field(mesh)
-        } else {
-            flow.u.component(
-                c.component,
+    if let Some(mesh) = &mesh {
+        if let Some(p) = &case.poisson {
+            // Building the boundary conditions checks every patch has one.
+            let mut u = crate::fields::ScalarField::new(
+                &p.field,
+                mesh,
                 vec![crate::fields::BoundaryCondition::ZeroGradient; mesh.patches.len()],
-            )
-        };
-        let grad = lsq.grad(mesh, &field);
-        let (mut max, mut sum2) = (0.0f64, 0.0);
-        let mut used = 0usize;
-        for (s, reference) in &data {
-            if c.exclude.iter().any(|e| (e - s).abs() < 1e-9) {
-                continue;
+            );
+            crate::poisson::boundary_conditions(mesh, case, p.exact.as_ref(), &mut u)?;
+            for (patch, bc) in mesh.patches.iter().zip(&u.bcs) {
+                lines.push(format!(
+                    "patch:     {:<12} {:<15} {} faces",
+                    patch.name,
+                    bc.name(),
+                    mesh.sum_usize(patch.len)
+                ));
             }
-            used += 1;
-            let mut x = Vec3::from(c.at);
-            x[c.along] = *s;
-            let v = crate::probe::sample(mesh, &field, &grad, &x);
-            let e = (v - reference).abs() / c.scale;
-            max = max.max(e);
-            sum2 += e * e;
-        }
-        metrics.insert(format!("{}_max_error", c.name), max);
-        metrics.insert(
-            format!("{}_rms_error", c.name),
-            (sum2 / used.max(1) as f64).sqrt(),
-        );
-    }
-    Ok(())
-}
-
-/// Rejects `[boundary.<name>]` sections naming no patch of the mesh.
-pub(crate) fn check_boundary_names(mesh: &Mesh, case: &Case) -> Result<(), SimError> {
-    for name in case.file.boundary.keys() {
-        if name != "*" && mesh.patch_index(name).is_none() {
-            let known: Vec<&str> = mesh.patches.iter().map(|p| p.name.as_str()).collect();
-            return Err(SimError::Input(format!(
-                "{}: boundary.{name}: the mesh {} has no patch `{name}` (patches: {})",
-                case.path.display(),
-                mesh.source.display(),
-                known.join(", ")
-            )));
+        } else if case.flow.is_some() {
+            for patch in &mesh.patches {
+                let kind = case
+                    .boundary_for(&patch.name)
+                    .map(|b| match b.contact_angle {
+                        Some(theta) => format!("{} (contact angle {theta} deg)", b.kind.name()),
+                        None => b.kind.name().to_string(),
+                    })
+                    .unwrap_or_default();
+                lines.push(format!(
+                    "patch:     {:<12} {kind:<15} {} faces",
+                    patch.name,
+                    mesh.sum_usize(patch.len)
+                ));
+            }
         }
     }
-    Ok(())
+    let mut effects = case.effects();
+    if case.poisson.is_none() {
+        // Every effect built as the run would build it: this is where the sections are
+        // checked against the mesh and each other.
+        configure_solvers(case)?;
+        let raw = match (&msh, &case.file.particles) {
+            (Some(msh), Some(_)) => Some(
+                crate::mesh::gmsh::read_gmsh(msh)
+                    .map_err(|e| SimError::Mesh(crate::mesh::MeshError::from(e)))?,
+            ),
+            _ => None,
+        };
+        let on_mesh = case.flow.is_some() || case.free_surface.is_some();
+        let mesh = if on_mesh { mesh.as_ref() } else { None };
+        let mut timers = Timers::default();
+        let mut fx = Effects::build(case, mesh, raw.as_ref(), comm, &mut timers)?;
+        let time = time_control(case, &mut fx)?;
+        if let Some(p) = &fx.particles {
+            particle_lines(p, &mut lines);
+        }
+        lines.push(format!(
+            "time:      {} dt {:.4e} s to t = {:.4e} s{}",
+            if time.adaptive { "first" } else { "fixed" },
+            time.dt,
+            time.end_time,
+            time.write_interval
+                .map_or(String::new(), |w| format!(", output every {w:.4e} s"))
+        ));
+        effects = fx.names();
+    }
+    Ok(CheckReport { effects, lines })
 }
 
-/// The boundary section that applies to `patch`, or an error naming the patch.
-pub(crate) fn boundary_section<'a>(
-    mesh: &Mesh,
-    case: &'a Case,
-    patch: &str,
-) -> Result<&'a crate::case::BoundarySection, SimError> {
-    case.boundary_for(patch).ok_or_else(|| {
-        SimError::Input(format!(
-            "{}: patch `{patch}` of {} has no boundary condition: add [boundary.{patch}] (or [boundary.\"*\"])",
-            case.path.display(),
-            mesh.source.display(),
-        ))
-    })
+/// `check`'s lines about the particles: count, radii, materials, walls, domain, step.
+fn particle_lines(p: &crate::particles::scene::Particles, lines: &mut Vec<String>) {
+    let dem = &p.dem;
+    let r = &dem.particles.radius;
+    lines.push(format!(
+        "particles: {} (radius {:.3e}..{:.3e} m)",
+        r.len(),
+        r.iter().copied().fold(f64::INFINITY, f64::min),
+        r.iter().copied().fold(0.0, f64::max)
+    ));
+    for m in &dem.materials {
+        lines.push(format!(
+            "material:  {:<12} rho {} E {:e} nu {}",
+            m.name, m.density, m.youngs_modulus, m.poisson_ratio
+        ));
+    }
+    for w in &dem.walls {
+        lines.push(format!(
+            "wall:      {:<12} {}",
+            w.name, dem.materials[w.material as usize].name
+        ));
+    }
+    let d = &dem.domain;
+    lines.push(format!(
+        "domain:    {:?} to {:?}, periodic {:?}",
+        d.lo.as_slice(),
+        d.hi.as_slice(),
+        d.periodic
+    ));
+    lines.push(format!(
+        "dt:        {:.4e} s ({})",
+        if p.coupled { p.dt_max } else { dem.dt },
+        p.dt_reason
+    ));
 }
 
 /// Assembles a run's `summary.json` contents (collective: CPU time is summed).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn summarise(
     case: &Case,
-    mesh: &Mesh,
+    mesh: Option<&Mesh>,
     started: (Instant, f64),
     metrics: BTreeMap<String, f64>,
     timers: &Timers,
     solvers: BTreeMap<String, String>,
-    quality: &Quality,
+    quality: Option<&Quality>,
+    comm: &SimpleCommunicator,
 ) -> Summary {
+    use mpi::collective::SystemOperation;
+    use mpi::traits::CommunicatorCollectives;
     let cpu_local = process_cpu_seconds() - started.1;
+    let mut cpu = 0.0;
+    comm.all_reduce_into(&cpu_local, &mut cpu, SystemOperation::sum());
     Summary {
         case: case.path.display().to_string(),
-        mesh: mesh.source.display().to_string(),
-        cells: mesh.n_global,
-        ranks: mesh.size(),
+        mesh: mesh.map_or_else(
+            || case.mesh_file.display().to_string(),
+            |m| m.source.display().to_string(),
+        ),
+        cells: mesh.map_or(0, |m| m.n_global),
+        ranks: comm.size() as usize,
         wall_s: started.0.elapsed().as_secs_f64(),
-        cpu_s: mesh.sum(cpu_local),
+        cpu_s: cpu,
         effects: case.effects().iter().map(|s| s.to_string()).collect(),
         metrics,
         timings: timers.seconds(),
         solvers,
-        quality: serde_json::to_value(quality).ok(),
-        partition: mesh.partition(),
+        quality: quality.and_then(|q| serde_json::to_value(q).ok()),
+        partition: mesh.map_or_else(Vec::new, |m| m.partition()),
     }
-}
-
-/// Mesh, its quality, the timers and the (wall, CPU) start of a run.
-pub(crate) type RunStart = (Mesh, Quality, Timers, (Instant, f64));
-
-/// The common start of a run: mesh the `.geo` (not part of the run's cost; cached),
-/// then start the clocks, read and distribute the mesh and measure its quality.
-pub(crate) fn start_run(case: &Case, comm: &SimpleCommunicator) -> Result<RunStart, SimError> {
-    let msh = mesh_file(case, comm)?;
-    let started = (Instant::now(), process_cpu_seconds());
-    let mut timers = Timers::default();
-    let mesh = {
-        let _t = timers.scope("mesh");
-        load_distributed(case, &msh, comm)?
-    };
-    let quality = Quality::of(&mesh);
-    Ok((mesh, quality, timers, started))
 }

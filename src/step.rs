@@ -1,51 +1,65 @@
 //! The time step: the only place that orders the stages of a coupled step (ROADMAP,
-//! paper Fig. 5). Today a step is the flow alone; free surface, evaporation, particles
-//! and capillary forces insert their stages here, each behind its `Option`.
+//! paper Fig. 5). Every bracketed stage exists only when the case enables its effect;
+//! what is off is `None` in [`Effects`] and costs nothing.
 //!
 //! ```text
-//! choose dt (fixed, or from max_courant, capped by the output times and max_dt)
-//! [free surface]   alpha moved with the last face flux, then the mixture's density,
-//!                  viscosity and mass flux handed to the flow (advance_free_surface)
-//! flow             momentum predictor, pressure correctors (PIMPLE)
-//! [particles]      (later)
-//! report           Courant, continuity error, iterations
+//! choose dt          the smallest of the effects' limits (Courant, capillary Eqs. 47–49,
+//!                    added mass, the DEM step Eq. 46), the 20 % growth limit, max_dt,
+//!                    and landing on the next output time (choose_dt)
+//! [particles]        clear the external load: the effects below add their parts
+//! [prescribed]       the face flux of the prescribed velocity at the middle of the step
+//! [free surface]     alpha moved with the face flux of the last step (phi^n), then the
+//!                    mixture's density, viscosity and mass flux handed to the flow
+//! [surface tension]  curvature and the balanced surface-tension face force
+//! [coupling]         (two phases) the waterline around each particle: the density of
+//!                    the fluid inside it and the fluid it displaces
+//! [coupling]         the particles' rigid motion as the flow's implicit forcing
+//! flow               momentum predictor, pressure correctors (PIMPLE)
+//! [coupling]         correction Poisson (Eq. 42), U = U~ - grad phi_r (43),
+//!                    p = p^ + rho phi_r / dt (45); fluid force and torque (Eqs. 16, 18)
+//!                    added to the particles' load
+//! [particles]        DEM: i_c sub-steps (Eq. 50) with the load held, or one DEM step
+//!                    without a flow
+//! [coupling]         void fraction of the new positions
+//! checks             each effect's (continuity, bounds of alpha, finite particles)
 //! ```
+//!
+//! Adding an effect: its module implements [`crate::effect::Effect`] and its stages;
+//! here it gets a field of [`Effects`], its place in [`advance`], and its entries in
+//! [`Effects::each`] and [`Snapshot`].
 
-use crate::case::FlowSettings;
-use crate::flow::{Flow, StepReport};
+use mpi::topology::SimpleCommunicator;
+
+use crate::case::Case;
+use crate::coupling::resolved::ProjectionReport;
+use crate::coupling::ResolvedCoupling;
+use crate::diagnosis::Violation;
+use crate::effect::{DtLimit, Effect, Metrics, OutputFields, StepInfo};
+use crate::error::SimError;
+use crate::flow::{Flow, FlowSnapshot};
+use crate::interface::free_surface::FreeSurface;
+use crate::interface::kinematic::PrescribedFlow;
 use crate::mesh::Mesh;
-use crate::simulation::SimError;
+use crate::particles::dem::DemState;
+use crate::particles::scene::Particles;
+use crate::surface_tension::SurfaceTension;
 use crate::timers::Timers;
 
-/// Why the step has the size it has (logged).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DtReason {
-    /// The case's fixed dt.
-    Fixed,
-    /// The Courant limit.
-    Courant,
-    /// Growth limited to 20% per step.
-    Growth,
-    /// `time.max_dt`.
-    MaxDt,
-    /// Shortened to land on an output time or the end.
-    Output,
-    /// The capillary limit (Eqs. 47–49).
-    Capillary,
-}
+pub use crate::case::TimeLimits;
 
-impl DtReason {
-    /// Name for the log.
-    pub fn name(self) -> &'static str {
-        match self {
-            DtReason::Fixed => "fixed",
-            DtReason::Courant => "courant",
-            DtReason::Growth => "growth limit",
-            DtReason::MaxDt => "max_dt",
-            DtReason::Output => "output time",
-            DtReason::Capillary => "capillary",
-        }
-    }
+/// The step limits of a run (`[time]`, or the DEM's own step without a flow).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeControl {
+    /// End time [s].
+    pub end_time: f64,
+    /// The fixed (or first) step [s].
+    pub dt: f64,
+    /// The step adapts (`max_courant` given): the effects' limits apply.
+    pub adaptive: bool,
+    /// Largest adapted step [s].
+    pub max_dt: f64,
+    /// Output every this much simulated time [s] (`None`: only the end).
+    pub write_interval: Option<f64>,
 }
 
 /// The step chosen by [`choose_dt`].
@@ -53,152 +67,51 @@ impl DtReason {
 pub struct StepSize {
     /// The step to take.
     pub dt: f64,
-    /// Why it has that size.
-    pub why: DtReason,
+    /// Why it has that size (for the log).
+    pub why: &'static str,
+    /// The limit that set `target` (the reason before landing on an output time).
+    pub limit: &'static str,
     /// The step the limits allow before landing on the output time: the `last_dt` of the
     /// next call (so that landing does not hold back the growth).
     pub target: f64,
 }
 
-/// The next step size: the one place dt is decided.
-pub fn choose_dt(
-    flow: &Flow,
-    mesh: &Mesh,
-    settings: &FlowSettings,
-    last_dt: f64,
-    until: f64,
-) -> StepSize {
-    let limits = TimeLimits {
-        dt: settings.dt,
-        max_courant: settings.max_courant,
-        max_dt: settings.max_dt,
-    };
-    choose_dt_with(&limits, || flow.courant(mesh, last_dt), last_dt, until)
-}
-
-/// The capillary time-step limit of a free surface with surface tension (paper
-/// Eqs. 47–49): $\Delta t_\sigma = \sqrt{\rho_{avg}\Delta x^3/(2\pi\sigma)}$ (Brackbill et al.'s
-/// explicit surface tension), $\Delta t_c = \frac12(C_2\tau_\mu + \sqrt{(C_2\tau_\mu)^2 + 4C_1\tau_\rho^2})$
-/// with $\tau_\mu = \mu_{avg}\Delta x/\sigma$, $\tau_\rho = \sqrt{\rho_{avg}\Delta x^3/\sigma}$ (Galusinski &
-/// Vigneaux 2008, whose fitted $C_1 = 0.01$, $C_2 = 10$ are used; the paper does not give
-/// them), and the step $C_{\Delta t}\min(\Delta t_\sigma, \Delta t_c)$ (Eq. 49).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CapillaryLimit {
-    /// Eq. 47 [s].
-    pub dt_sigma: f64,
-    /// Eq. 48 [s].
-    pub dt_c: f64,
-    /// $C_{\Delta t}$.
-    pub factor: f64,
-    /// The cell size $\Delta x$ [m].
-    pub dx: f64,
-}
-
-impl CapillaryLimit {
-    /// Galusinski & Vigneaux's $C_1$.
-    pub const C1: f64 = 0.01;
-    /// Galusinski & Vigneaux's $C_2$.
-    pub const C2: f64 = 10.0;
-
-    /// The limit for mean density `rho_avg`, mean viscosity `mu_avg`, surface tension
-    /// `sigma` and the smallest cell size `dx`.
-    pub fn new(rho_avg: f64, mu_avg: f64, sigma: f64, dx: f64, factor: f64) -> CapillaryLimit {
-        let tau_mu = mu_avg * dx / sigma;
-        let tau_rho = (rho_avg * dx.powi(3) / sigma).sqrt();
-        CapillaryLimit {
-            dt_sigma: (rho_avg * dx.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt(),
-            dt_c: 0.5
-                * (Self::C2 * tau_mu
-                    + ((Self::C2 * tau_mu).powi(2) + 4.0 * Self::C1 * tau_rho * tau_rho).sqrt()),
-            factor,
-            dx,
-        }
-    }
-
-    /// Eq. 49's step [s].
-    pub fn dt(&self) -> f64 {
-        self.factor * self.dt_sigma.min(self.dt_c)
-    }
-}
-
-/// [`choose_dt`] with the capillary limit: an adaptive step is capped by it (reason
-/// [`DtReason::Capillary`]); a fixed step is kept (the caller warns when it exceeds it).
-pub fn choose_dt_capillary(
-    flow: &Flow,
-    mesh: &Mesh,
-    settings: &FlowSettings,
-    last_dt: f64,
-    until: f64,
-    capillary: Option<&CapillaryLimit>,
-) -> StepSize {
-    let cap = capillary.map_or(f64::INFINITY, CapillaryLimit::dt);
-    let limits = TimeLimits {
-        dt: settings.dt,
-        max_courant: settings.max_courant,
-        max_dt: settings.max_dt.min(cap),
-    };
-    let mut step = choose_dt_with(&limits, || flow.courant(mesh, last_dt), last_dt, until);
-    if settings.max_courant.is_some()
-        && cap < settings.max_dt
-        && step.target == cap
-        && step.why == DtReason::MaxDt
-    {
-        step.why = DtReason::Capillary;
-    }
-    step
-}
-
-/// The step limits of a case's `[time]` section.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TimeLimits {
-    /// The fixed (or first) step [s].
-    pub dt: f64,
-    /// Courant limit, if the step adapts.
-    pub max_courant: Option<f64>,
-    /// Largest adapted step [s].
-    pub max_dt: f64,
-}
-
-/// [`choose_dt`] for any transport: `courant` gives the Courant number of the last step
-/// size `last_dt` (of the flow, or of the interface).
-pub fn choose_dt_with(
-    limits: &TimeLimits,
-    courant: impl FnOnce() -> f64,
-    last_dt: f64,
-    until: f64,
-) -> StepSize {
-    let settings = limits;
-    let (dt, mut why) = match settings.max_courant {
-        None => (settings.dt, DtReason::Fixed),
-        Some(co_max) => {
-            let co = courant();
-            let target = if co > 0.0 {
-                last_dt * co_max / co
-            } else {
-                f64::INFINITY
-            };
-            let grown = 1.2 * last_dt;
-            let mut pick = (target, DtReason::Courant);
-            if grown < pick.0 {
-                pick = (grown, DtReason::Growth);
+/// The next step: fixed, or (adaptive) the smallest of the effects' `limits`, 1.2 times
+/// `last_dt` and `max_dt`; then spread so as to land exactly on the next output time or
+/// the end (`until` is the time left to it). A fixed step ignores the limits (the
+/// effects warn at setup when it exceeds theirs).
+pub fn choose_dt(time: &TimeControl, limits: &[DtLimit], last_dt: f64, until: f64) -> StepSize {
+    let (dt, mut why): (f64, &'static str) = if !time.adaptive {
+        (time.dt, "fixed")
+    } else {
+        let mut pick = (f64::INFINITY, "courant");
+        for l in limits {
+            if l.dt < pick.0 {
+                pick = (l.dt, l.name);
             }
-            if settings.max_dt < pick.0 {
-                pick = (settings.max_dt, DtReason::MaxDt);
-            }
-            pick
         }
+        let grown = 1.2 * last_dt;
+        if grown < pick.0 {
+            pick = (grown, "growth limit");
+        }
+        if time.max_dt < pick.0 {
+            pick = (time.max_dt, "max_dt");
+        }
+        pick
     };
-    // Land exactly on the next output time or the end (`until` is the time left), spreading
-    // the time left evenly over the steps it needs: a sliver of a step after full ones kicks
-    // a resolved particle (the fluid held in its cells answers the previous step's
-    // acceleration over the new, short step: a force x dt_prev / dt).
+    // Land exactly on the next output time or the end, spreading the time left evenly
+    // over the steps it needs: a sliver of a step after full ones kicks a resolved
+    // particle (the fluid held in its cells answers the previous step's acceleration
+    // over the new, short step: a force x dt_prev / dt).
     let spread = land(dt, until);
+    let limit = why;
     if (spread - dt).abs() > 1e-9 * dt {
-        why = DtReason::Output;
+        why = "output time";
     }
     StepSize {
         dt: spread,
         why,
+        limit,
         target: dt,
     }
 }
@@ -208,64 +121,331 @@ fn land(dt: f64, until: f64) -> f64 {
     until / (until / dt * (1.0 - 1e-9)).ceil().max(1.0)
 }
 
-/// One coupled step of size `dt`.
-pub fn advance(
-    flow: &mut Flow,
-    mesh: &Mesh,
-    dt: f64,
-    timers: &mut Timers,
-) -> Result<StepReport, SimError> {
-    flow.step(mesh, dt, timers)
+/// Everything a step advances: the effects the case enabled (`None`: off).
+pub struct Effects {
+    /// Incompressible (two-phase) flow.
+    pub flow: Option<Flow>,
+    /// A prescribed velocity in place of the flow.
+    pub prescribed: Option<PrescribedFlow>,
+    /// The liquid fraction and the mixture.
+    pub free_surface: Option<FreeSurface>,
+    /// Surface tension.
+    pub tension: Option<SurfaceTension>,
+    /// The DEM particles.
+    pub particles: Option<Particles>,
+    /// The resolved coupling of flow and particles.
+    pub coupling: Option<ResolvedCoupling>,
 }
 
-/// One step of a free-surface flow: $\alpha$ with the face flux $\phi^n$, the mixture
-/// from $\alpha^{n+1}$ and the step's liquid flux, then the flow.
-pub fn advance_free_surface(
-    flow: &mut Flow,
-    fs: &mut crate::interface::two_phase::FreeSurface,
-    mesh: &Mesh,
-    dt: f64,
-    timers: &mut Timers,
-) -> Result<(StepReport, crate::interface::vof::AdvectionReport), SimError> {
-    let adv = {
-        // The flux is lent out while the mixture is handed over (no copy per step).
-        let phi = std::mem::take(&mut flow.phi);
-        let (liquid_flux, adv) = {
-            let _t = timers.scope("interface advection");
-            fs.advect(mesh, &phi, dt)
+/// What one step did.
+#[derive(Debug, Clone, Default)]
+pub struct StepReport {
+    /// Largest Courant number of the transports (flow, interface).
+    pub courant: f64,
+    /// The flow step's figures.
+    pub flow: Option<crate::flow::StepReport>,
+    /// The coupling correction's figures.
+    pub correction: Option<ProjectionReport>,
+    /// Liquid volume change of the step, relative to the initial volume.
+    pub volume_change: Option<f64>,
+    /// DEM steps taken.
+    pub dem_steps: u64,
+}
+
+/// The last good state: what a step changes, saved before it.
+#[derive(Debug, Default)]
+pub struct Snapshot {
+    /// Time [s].
+    pub time: f64,
+    flow: Option<FlowSnapshot>,
+    alpha: Option<Vec<f64>>,
+    particles: Option<DemState>,
+    /// A state was saved.
+    pub valid: bool,
+}
+
+impl Effects {
+    /// Builds the effects the case enables, in dependency order (the free surface on
+    /// the flow's conditions, surface tension on both, the coupling on flow and
+    /// particles). `mesh` is the distributed mesh (`None` for a particle-only run), `raw`
+    /// the mesh file as read (for walls made of patches). Collective.
+    pub fn build(
+        case: &Case,
+        mesh: Option<&Mesh>,
+        raw: Option<&crate::mesh::raw::RawMesh>,
+        comm: &SimpleCommunicator,
+        timers: &mut Timers,
+    ) -> Result<Effects, SimError> {
+        let _t = timers.scope("setup");
+        let mut flow = match (mesh, case.flow.is_some()) {
+            (Some(mesh), true) => Some(Flow::new(mesh, case)?),
+            _ => None,
         };
+        let prescribed = mesh.and_then(|m| PrescribedFlow::from_case(m, case));
+        let free_surface = match mesh {
+            Some(m) => FreeSurface::from_case(m, case, flow.as_ref())?,
+            None => None,
+        };
+        let tension = match (mesh, flow.as_mut(), &free_surface) {
+            (Some(m), Some(flow), Some(fs)) => SurfaceTension::from_case(m, case, flow, fs)?,
+            _ => None,
+        };
+        let mut particles = Particles::from_case(case, raw, comm, flow.is_some())?;
+        let coupling = match (mesh, &flow, particles.as_mut()) {
+            (Some(m), Some(flow), Some(p)) => {
+                ResolvedCoupling::from_case(m, case, flow, &mut p.dem, &p.inserted)?
+            }
+            _ => None,
+        };
+        Ok(Effects {
+            flow,
+            prescribed,
+            free_surface,
+            tension,
+            particles,
+            coupling,
+        })
+    }
+
+    /// Before the first step: the mixture of the initial liquid fraction (the first
+    /// step's old density and the pressure's hydrostatic part; its mass flux is replaced
+    /// by the first step's), the surface-tension force of the initial interface, the
+    /// forces of the inserted particles. Collective.
+    pub fn start(&mut self, mesh: Option<&Mesh>) -> Result<(), SimError> {
+        if let (Some(mesh), Some(fs), Some(flow)) =
+            (mesh, self.free_surface.as_ref(), self.flow.as_mut())
         {
-            let _t = timers.scope("interface mixture and curvature");
-            fs.update_mixture(mesh, flow, &phi, &liquid_flux);
+            let phi = flow.phi.clone();
+            let none = vec![0.0; mesh.n_faces()];
+            fs.update_mixture(mesh, flow, &phi, &none);
+            if let Some(st) = self.tension.as_mut() {
+                st.update(mesh, fs, flow);
+            }
+            // Forced cells cannot find the hydrostatic pressure of the first step by
+            // themselves (Flow::settle_hydrostatic).
+            if let (Some(c), Some(p)) = (self.coupling.as_mut(), self.particles.as_ref()) {
+                c.immerse(mesh, flow, fs, &p.dem);
+                flow.settle_hydrostatic(mesh)?;
+            }
         }
-        flow.phi = phi;
-        adv
-    };
-    let report = flow.step(mesh, dt, timers)?;
-    Ok((report, adv))
+        if let Some(p) = self.particles.as_mut() {
+            p.start()?;
+        }
+        Ok(())
+    }
+
+    /// The effects that are on, for the uniform parts of the contract.
+    pub fn each(&self) -> Vec<&dyn Effect> {
+        let mut v: Vec<&dyn Effect> = Vec::new();
+        if let Some(e) = &self.flow {
+            v.push(e);
+        }
+        if let Some(e) = &self.prescribed {
+            v.push(e);
+        }
+        if let Some(e) = &self.free_surface {
+            v.push(e);
+        }
+        if let Some(e) = &self.tension {
+            v.push(e);
+        }
+        if let Some(e) = &self.coupling {
+            v.push(e);
+        }
+        if let Some(e) = &self.particles {
+            v.push(e);
+        }
+        v
+    }
+
+    fn each_mut(&mut self) -> Vec<&mut dyn Effect> {
+        let mut v: Vec<&mut dyn Effect> = Vec::new();
+        if let Some(e) = &mut self.flow {
+            v.push(e);
+        }
+        if let Some(e) = &mut self.prescribed {
+            v.push(e);
+        }
+        if let Some(e) = &mut self.free_surface {
+            v.push(e);
+        }
+        if let Some(e) = &mut self.tension {
+            v.push(e);
+        }
+        if let Some(e) = &mut self.coupling {
+            v.push(e);
+        }
+        if let Some(e) = &mut self.particles {
+            v.push(e);
+        }
+        v
+    }
+
+    /// Names of the effects that are on.
+    pub fn names(&self) -> Vec<&'static str> {
+        self.each().iter().map(|e| e.name()).collect()
+    }
+
+    /// Every effect's limit on the next step after one of `last_dt`.
+    pub fn dt_limits(&self, mesh: Option<&Mesh>, last_dt: f64) -> Vec<DtLimit> {
+        self.each()
+            .iter()
+            .filter_map(|e| e.dt_limit(mesh, last_dt))
+            .collect()
+    }
+
+    /// Every effect's checks after a step (collective).
+    pub fn check(&mut self, mesh: Option<&Mesh>, at: &StepInfo) -> Result<(), Violation> {
+        for e in self.each_mut() {
+            e.check(mesh, at)?;
+        }
+        Ok(())
+    }
+
+    /// Every effect's metrics at the end of a run at time `t` (collective).
+    pub fn metrics(&self, mesh: Option<&Mesh>, t: f64, metrics: &mut Metrics) {
+        for e in self.each() {
+            e.metrics(mesh, t, metrics);
+        }
+    }
+
+    /// Every effect's cell fields for an output level.
+    pub fn output(&self, mesh: &Mesh) -> OutputFields {
+        let mut fields = OutputFields::default();
+        for e in self.each() {
+            e.output(mesh, &mut fields);
+        }
+        fields
+    }
+
+    /// Saves what a step changes (at `time`) into `s`, its buffers reused.
+    pub fn snapshot(&self, time: f64, s: &mut Snapshot) {
+        s.time = time;
+        if let Some(flow) = &self.flow {
+            flow.snapshot(s.flow.get_or_insert_with(FlowSnapshot::default));
+        }
+        if let Some(fs) = &self.free_surface {
+            fs.snapshot(s.alpha.get_or_insert_with(Vec::new));
+        }
+        if let Some(p) = &self.particles {
+            p.snapshot(s.particles.get_or_insert_with(DemState::default));
+        }
+        s.valid = true;
+    }
+
+    /// Puts back the state of a [`Snapshot`] (to write it after a failed step).
+    pub fn restore(&mut self, mesh: Option<&Mesh>, s: &Snapshot) {
+        if let (Some(mesh), Some(flow), Some(from)) = (mesh, self.flow.as_mut(), &s.flow) {
+            flow.restore(mesh, from);
+        }
+        if let (Some(mesh), Some(fs), Some(from)) = (mesh, self.free_surface.as_mut(), &s.alpha) {
+            fs.restore(mesh, from);
+        }
+        if let (Some(p), Some(from)) = (self.particles.as_mut(), &s.particles) {
+            p.restore(from);
+        }
+    }
+}
+
+/// One step of size `dt` from time `t`; `step` is its number (from 1). The stage order
+/// is the module doc's. Collective.
+pub fn advance(
+    mesh: Option<&Mesh>,
+    fx: &mut Effects,
+    t: f64,
+    dt: f64,
+    step: usize,
+    timers: &mut Timers,
+) -> Result<StepReport, SimError> {
+    let mut report = StepReport::default();
+    // [particles] The load of this step starts from zero; each effect adds its part.
+    if let Some(p) = fx.particles.as_mut() {
+        if p.coupled {
+            p.clear_load();
+        }
+    }
+    if let Some(mesh) = mesh {
+        // [prescribed] / [free surface] The interface moves with the face flux of the
+        // last step (the flow's phi^n, or the prescribed flux of this step).
+        if let Some(fs) = fx.free_surface.as_mut() {
+            if let Some(pf) = fx.prescribed.as_mut() {
+                let phi = pf.advance(mesh, t, dt);
+                let _t = timers.scope("advection");
+                fs.advect(mesh, phi, dt);
+            } else if let Some(flow) = fx.flow.as_mut() {
+                // The flux is lent out while the mixture is handed over (no copy).
+                let phi = std::mem::take(&mut flow.phi);
+                let liquid_flux = {
+                    let _t = timers.scope("interface advection");
+                    fs.advect(mesh, &phi, dt)
+                };
+                {
+                    let _t = timers.scope("interface mixture and curvature");
+                    fs.update_mixture(mesh, flow, &phi, &liquid_flux);
+                    // [surface tension] The force of the new interface.
+                    if let Some(st) = fx.tension.as_mut() {
+                        st.update(mesh, fs, flow);
+                    }
+                }
+                // [coupling] The fluid the particles displace, and inside them.
+                if let (Some(c), Some(p)) = (fx.coupling.as_mut(), fx.particles.as_ref()) {
+                    let _t = timers.scope("immersion");
+                    c.immerse(mesh, flow, fs, &p.dem);
+                }
+                flow.phi = phi;
+            }
+            if let Some(a) = &fs.last {
+                report.courant = report.courant.max(a.courant);
+                report.volume_change = Some(fs.volume_change(a));
+            }
+        }
+        if let Some(flow) = fx.flow.as_mut() {
+            // [coupling] The particles' rigid motion held by the flow step itself.
+            if let (Some(c), Some(p)) = (fx.coupling.as_mut(), fx.particles.as_ref()) {
+                let alpha = fx.free_surface.as_ref().map(|fs| &fs.alpha.values[..]);
+                c.force_flow(mesh, flow, &p.dem, alpha, dt);
+            }
+            // Flow: momentum and pressure.
+            let r = flow.step(mesh, dt, timers)?;
+            report.courant = report.courant.max(r.courant);
+            report.flow = Some(r);
+            // [coupling] Correction, fluid force and torque onto the particles.
+            if let (Some(c), Some(p)) = (fx.coupling.as_mut(), fx.particles.as_mut()) {
+                report.correction = Some(c.correct(mesh, flow, &mut p.dem, dt, step, timers)?);
+            }
+        }
+    }
+    // [particles] DEM sub-steps with the load held, or one DEM step alone.
+    if let Some(p) = fx.particles.as_mut() {
+        let _t = timers.scope("dem");
+        if p.coupled {
+            let interval = fx.coupling.as_ref().and_then(|c| c.interval());
+            report.dem_steps = p.advance_coupled(dt, interval)?;
+            p.check_finite()?;
+        } else {
+            p.advance()?;
+            report.dem_steps = 1;
+        }
+    }
+    // [coupling] The void fraction of the new positions.
+    if let (Some(mesh), Some(c), Some(p)) = (mesh, fx.coupling.as_mut(), fx.particles.as_ref()) {
+        let _t = timers.scope("void fraction");
+        c.update_void_fraction(mesh, &p.dem)?;
+    }
+    fx.check(
+        mesh,
+        &StepInfo {
+            step,
+            time: t + dt,
+            dt,
+        },
+    )?;
+    Ok(report)
 }
 
 #[cfg(test)]
 mod tests {
     use super::land;
-
-    /// Eq. 47 and Eq. 48 against their closed forms for water/air at 1/32 mm, and the
-    /// viscous limit: with mu -> 0 Eq. 48 tends to sqrt(C1) tau_rho.
-    #[test]
-    fn capillary_limits_follow_eqs_47_to_49() {
-        use super::CapillaryLimit;
-        let (rho, mu, sigma, dx) = (500.5, 5.0e-4, 0.07, 3.125e-5);
-        let c = CapillaryLimit::new(rho, mu, sigma, dx, 0.5);
-        let tau_rho = (rho * dx * dx * dx / sigma).sqrt();
-        let tau_mu = mu * dx / sigma;
-        assert!((c.dt_sigma - tau_rho / (2.0 * std::f64::consts::PI).sqrt()).abs() < 1e-15);
-        let eq48 =
-            0.5 * (10.0 * tau_mu + ((10.0 * tau_mu).powi(2) + 0.04 * tau_rho * tau_rho).sqrt());
-        assert!((c.dt_c - eq48).abs() < 1e-18);
-        assert_eq!(c.dt(), 0.5 * c.dt_sigma.min(c.dt_c));
-        let inviscid = CapillaryLimit::new(rho, 0.0, sigma, dx, 1.0);
-        assert!((inviscid.dt_c - 0.1 * tau_rho).abs() < 1e-15);
-    }
 
     #[test]
     fn the_time_left_is_spread_evenly() {

@@ -9,7 +9,7 @@
 //! cells) and prints the table.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use mpi::topology::{Communicator, SimpleCommunicator};
 use serde::{Deserialize, Serialize};
@@ -154,7 +154,7 @@ pub fn run(
     let run_or_reuse = |c: &Case, opts: &RunOptions| -> Result<crate::io::Summary, SimError> {
         let dir = opts.out.as_deref().unwrap_or(Path::new("."));
         if reuse {
-            let done = crate::io::Summary::finished(dir, c).map_err(|source| SimError::Io {
+            let done = finished(dir, c).map_err(|source| SimError::Io {
                 path: dir.display().to_string(),
                 source,
             })?;
@@ -309,157 +309,124 @@ pub fn table(study: &Study) -> String {
     s
 }
 
-fn font_file() -> Option<PathBuf> {
-    [
-        "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-        "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-    ]
-    .iter()
-    .map(PathBuf::from)
-    .find(|p| p.is_file())
-}
-
-/// Registers the TrueType font plotters draws text with (once per process).
-pub fn register_font() -> Result<(), String> {
-    static DONE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
-    DONE.get_or_init(|| {
-        let font = font_file().ok_or("no TrueType font found (install fonts-dejavu-core)")?;
-        let bytes = std::fs::read(&font).map_err(|e| e.to_string())?;
-        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-        plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, bytes)
-            .map_err(|_| "cannot load font".to_string())
-    })
-    .clone()
-}
-
-/// Log–log plot of the error metrics against wall time and against cells.
+/// Log–log plot of the error metrics against wall time and against cells
+/// ([`crate::io::plot::ladder`]).
 pub fn plot(study: &Study, path: &Path) -> Result<(), String> {
-    use plotters::prelude::*;
-    register_font()?;
-
     let names = error_metrics(study);
-    let metrics: Vec<&String> = names.iter().collect();
-    if metrics.is_empty() {
-        return Err("no error metric to plot".into());
+    let levels: Vec<crate::io::plot::LadderLevel> = study
+        .levels
+        .iter()
+        .map(|l| crate::io::plot::LadderLevel {
+            wall_s: l.wall_s,
+            cells: l.cells as f64,
+            metrics: &l.metrics,
+        })
+        .collect();
+    crate::io::plot::ladder(&levels, &names, path)
+}
+/// The run already finished in `dir` for `case`: its `summary.json` when that is newer
+/// than the case file and read the mesh the case reads now (for a `.geo`, the one its
+/// parameters give: a `--param` override or a study level is another mesh). A run is
+/// only written complete, so a summary means a finished run; an edited case or other
+/// mesh parameters make it stale. `None` when there is none or it is stale. The
+/// errors against `[coupling.reference]` are recomputed with the case's reference.
+pub fn finished(
+    dir: &Path,
+    case: &crate::case::Case,
+) -> std::io::Result<Option<crate::io::Summary>> {
+    let path = dir.join("summary.json");
+    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified());
+    let Ok(written) = modified(&path) else {
+        return Ok(None);
+    };
+    if written <= modified(&case.path)? {
+        return Ok(None);
     }
-    let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let panels = root.split_evenly((1, 2));
-    // Ten distinct colours (Tableau 10), so that a ladder's metrics rarely share one.
-    let colors = [
-        RGBColor(31, 119, 180),
-        RGBColor(255, 127, 14),
-        RGBColor(44, 160, 44),
-        RGBColor(214, 39, 40),
-        RGBColor(148, 103, 189),
-        RGBColor(140, 86, 75),
-        RGBColor(227, 119, 194),
-        RGBColor(127, 127, 127),
-        RGBColor(188, 189, 34),
-        RGBColor(23, 190, 207),
-    ];
-    for (panel, (xname, xs)) in panels.iter().zip([
-        (
-            "wall time [s]",
-            study.levels.iter().map(|l| l.wall_s).collect::<Vec<f64>>(),
-        ),
-        (
-            "cells",
-            study
-                .levels
-                .iter()
-                .map(|l| l.cells as f64)
-                .collect::<Vec<f64>>(),
-        ),
-    ]) {
-        let all_e: Vec<f64> = study
-            .levels
-            .iter()
-            .flat_map(|l| metrics.iter().filter_map(|m| l.metrics.get(*m).copied()))
-            .filter(|v| *v > 0.0)
-            .collect();
-        let (emin, emax) = all_e
-            .iter()
-            .fold((f64::INFINITY, 0.0f64), |(a, b), &v| (a.min(v), b.max(v)));
-        let (xmin, xmax) = xs
-            .iter()
-            .fold((f64::INFINITY, 0.0f64), |(a, b), &v| (a.min(v), b.max(v)));
-        let mut chart = ChartBuilder::on(panel)
-            .caption(format!("error vs {xname}"), ("sans-serif", 22))
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(
-                (xmin * 0.7..xmax * 1.4).log_scale(),
-                (emin * 0.5..emax * 2.0).log_scale(),
-            )
-            .map_err(|e| e.to_string())?;
-        chart
-            .configure_mesh()
-            .x_desc(xname)
-            .y_desc("error")
-            .x_labels(6)
-            .y_labels(6)
-            .x_label_formatter(&|v| format!("{v:.1e}"))
-            .y_label_formatter(&|v| format!("{v:.1e}"))
-            .light_line_style(WHITE)
-            .draw()
-            .map_err(|e| e.to_string())?;
-        if xname == "cells" {
-            // Second-order guide, error ~ h^2 ~ cells^(-2/3) (or ^-1 in a slab: the
-            // levels' h against their cells), through the finest level.
-            let h_per_cells = match (study.levels.first(), study.levels.last()) {
-                (Some(a), Some(b)) if b.cells > a.cells => {
-                    match (a.metrics.get("h"), b.metrics.get("h")) {
-                        (Some(ha), Some(hb)) => {
-                            (hb / ha).ln() / (b.cells as f64 / a.cells as f64).ln()
-                        }
-                        _ => -1.0 / 3.0,
-                    }
-                }
-                _ => -1.0 / 3.0,
-            };
-            if let (Some(last), Some(m)) = (study.levels.last(), metrics.first()) {
-                if let Some(e) = last.metrics.get(*m) {
-                    let x1 = last.cells as f64;
-                    let guide: Vec<(f64, f64)> = [xmin, x1]
-                        .iter()
-                        .map(|&x| (x, e * (x / x1).powf(2.0 * h_per_cells)))
-                        .collect();
-                    chart
-                        .draw_series(LineSeries::new(guide, BLACK.mix(0.5)))
-                        .map_err(|e| e.to_string())?
-                        .label("2nd order")
-                        .legend(|(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5))
-                        });
-                }
-            }
-        }
-        for (m, color) in metrics.iter().zip(colors.iter().cycle()) {
-            let pts: Vec<(f64, f64)> = xs
-                .iter()
-                .zip(&study.levels)
-                .filter_map(|(x, l)| l.metrics.get(*m).map(|e| (*x, *e)))
-                .collect();
-            chart
-                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                .map_err(|e| e.to_string())?
-                .label(m.as_str())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
-            chart
-                .draw_series(pts.iter().map(|p| Circle::new(*p, 4, color.filled())))
-                .map_err(|e| e.to_string())?;
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| e.to_string())?;
+    let mut summary = crate::io::Summary::read(&path)
+        .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
+    let name = |p: &Path| p.file_name().map(|n| n.to_os_string());
+    let expected = crate::setup::mesh_file_name(case);
+    if expected.is_none() || name(Path::new(&summary.mesh)) != expected {
+        return Ok(None);
     }
-    root.present().map_err(|e| e.to_string())?;
-    Ok(())
+    crate::observe::settling::reference_metrics(case, dir, &mut summary.metrics);
+    Ok(Some(summary))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::Summary;
+
+    /// Goal: a finished run is read back only for the mesh it ran on: the same case with
+    /// other gmsh parameters (`validate --param h=...`, another study level) is stale.
+    #[test]
+    fn a_finished_run_is_reused_only_for_its_own_mesh() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let case = crate::case::Case::load(&root.join("cases/drag/case4.toml")).unwrap();
+        let dir = std::env::temp_dir().join(format!("meniscus-finished-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        assert!(finished(&dir, &case).unwrap().is_none());
+        let name = crate::setup::mesh_file_name(&case).unwrap();
+        let summary = Summary {
+            mesh: Path::new("/somewhere/else")
+                .join(&name)
+                .display()
+                .to_string(),
+            cells: 7,
+            ..Summary::default()
+        };
+        summary.write(&dir).unwrap();
+        assert_eq!(finished(&dir, &case).unwrap().unwrap().cells, 7);
+        let mut p = case.mesh_parameters.clone();
+        p.insert("h".into(), 0.0004);
+        let coarse = case.with_mesh(None, p);
+        assert!(finished(&dir, &coarse).unwrap().is_none());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Goal: the error against `[coupling.reference]` of a run read back is the one
+    /// against the reference the case states now, not the one stored when it ran; a
+    /// summary without `particle0_settling_velocity` (older runs) takes particle 0's
+    /// velocity along gravity.
+    #[test]
+    fn a_reused_run_is_compared_with_the_current_reference() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let case = crate::case::Case::load(&root.join("cases/drag/case5.toml")).unwrap();
+        let u_ref = case
+            .file
+            .coupling
+            .as_ref()
+            .and_then(|c| c.reference.as_ref())
+            .and_then(|r| r.terminal_settling_velocity)
+            .unwrap();
+        let dir = std::env::temp_dir().join(format!("meniscus-reference-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut summary = Summary {
+            mesh: crate::setup::mesh_file_name(&case)
+                .unwrap()
+                .to_string_lossy()
+                .into_owned(),
+            ..Summary::default()
+        };
+        let m = &mut summary.metrics;
+        m.insert("terminal_settling_velocity_error".into(), 0.5);
+        for (k, v) in [("x", 1e-9), ("y", -1e-9), ("z", -1.1 * u_ref)] {
+            m.insert(format!("particle0_v{k}"), v);
+        }
+        summary.write(&dir).unwrap();
+        let back = finished(&dir, &case).unwrap().unwrap();
+        let e = back.metrics["terminal_settling_velocity_error"];
+        assert!((e - 0.1).abs() < 1e-9, "{e}");
+        summary
+            .metrics
+            .insert("particle0_settling_velocity".into(), 0.95 * u_ref);
+        summary.write(&dir).unwrap();
+        let back = finished(&dir, &case).unwrap().unwrap();
+        let e = back.metrics["terminal_settling_velocity_error"];
+        assert!((e - 0.05).abs() < 1e-9, "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

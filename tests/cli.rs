@@ -9,7 +9,10 @@ use std::path::Path;
 const HEX: &str = "cases/poisson-mms/case.toml";
 const TET: &str = "cases/poisson-mms/tet.toml";
 
-/// 1 and 2 ranks: the same L2 error to 1e-8 relative, iterations within one.
+/// 1 and 2 ranks: the same L2 error to 1e-8 relative, iterations within a quarter (hypre's
+/// coarsening depends on where the mesh is cut: the 16^3 box takes 12 CG iterations on
+/// one rank and 13, 14 or 15 on two for its three equivalent cuts, x, y or z; the tet
+/// box 17 on both).
 #[test]
 fn two_ranks_match_one_rank() {
     for (case, n) in [(HEX, "16"), (TET, "8")] {
@@ -32,7 +35,10 @@ fn two_ranks_match_one_rank() {
             "{case}: l2 {e1} (1 rank) vs {e2} (2 ranks)"
         );
         let (i1, i2) = (metric(&s1, "ksp_iterations"), metric(&s2, "ksp_iterations"));
-        assert!((i1 - i2).abs() <= 1.0, "{case}: iterations {i1} vs {i2}");
+        assert!(
+            (i1 - i2).abs() <= 0.25 * i1,
+            "{case}: iterations {i1} vs {i2}"
+        );
         // 2 ranks really split the mesh.
         assert!(d2.join("fields.h5").is_file());
     }

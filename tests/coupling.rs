@@ -11,47 +11,6 @@ mod common;
 
 use common::*;
 
-fn case(dir: &std::path::Path, extra_particles: &str, coupling: bool) -> String {
-    let text = format!(
-        r#"
-[mesh]
-file = "{root}/meshes/settling_box.geo"
-parameters = {{ Lx = 0.01, Ly = 0.01, Lz = 0.02, h = 0.001 }}
-[flow]
-density = 1000.0
-viscosity = 0.5
-gravity = [0.0, 0.0, -9.81]
-[time]
-end_time = 0.002
-dt = 2e-4
-[boundary."*"]
-type = "wall"
-{coupling}
-[particles]
-gravity = [0.0, 0.0, -9.81]
-{extra_particles}
-[[particles.material]]
-name = "sphere"
-density = 3000.0
-youngs_modulus = 1e7
-poisson_ratio = 0.3
-[particles.contact]
-restitution = 0.5
-friction = 0.3
-[[particles.insert]]
-kind = "list"
-material = "sphere"
-radius = 0.0015
-positions = [[0.005, 0.005, 0.012]]
-"#,
-        root = root().display(),
-        coupling = if coupling { "[coupling]" } else { "" },
-    );
-    let p = dir.join("case.toml");
-    std::fs::write(&p, text).unwrap();
-    s(&p).to_string()
-}
-
 /// Goal: the coupled loop of paper Fig. 5 runs end to end on one and two ranks with the
 /// corrected flux divergence free (Eqs. 42–44), the sphere sinking, and the same
 /// trajectory on both rank counts to solver tolerance.
@@ -59,7 +18,7 @@ positions = [[0.005, 0.005, 0.012]]
 fn coarse_settling_sphere_one_and_two_ranks() {
     let d1 = tmpdir("couple1");
     let d2 = tmpdir("couple2");
-    let c = case(&d1, "", true);
+    let c = settling_case(&d1, "", true);
     let s1 = run_ok(
         &meniscus(&["run", &c, "--out", s(&d1.join("o"))]),
         &d1.join("o"),
@@ -88,7 +47,7 @@ fn coupling_case_checks() {
     let d = tmpdir("couplebad");
     // The case with `coupling` and `[coupling]` replaced by `section` fails naming `key`.
     let rejected = |extra_particles: &str, coupling: bool, section: &str, key: &str| {
-        let c = case(&d, extra_particles, coupling);
+        let c = settling_case(&d, extra_particles, coupling);
         let text = std::fs::read_to_string(&c)
             .unwrap()
             .replace("[coupling]", section);
@@ -668,7 +627,7 @@ fn a_sphere_landing_in_water_comes_to_rest() {
 fn sphere_settling_across_the_partition_one_and_two_ranks() {
     let d = tmpdir("cross-ranks");
     // The coarse settling case, twice as tall, less viscous, for 60 steps from higher up.
-    let c = std::path::PathBuf::from(case(&d, "", true));
+    let c = std::path::PathBuf::from(settling_case(&d, "", true));
     let mut text = std::fs::read_to_string(&c).unwrap();
     for (from, to) in [
         ("Lz = 0.02,", "Lz = 0.04,"),

@@ -44,6 +44,19 @@
 //! +0.8 %, 0.2 +8 / +3.9 / +5.1 / +2.0 %) and checked on the drag cases, which were not
 //! used to choose it (`meniscus validate drag`). `[coupling] retraction` sets it per case.
 //!
+//! **The contact line.** In a free-surface flow, interface cells (`free_fluid`) are left
+//! free as well where the interface crosses them (liquid fraction strictly between
+//! $\epsilon$ and $1-\epsilon$, [`super::CONTACT_LINE_EPSILON`]) and where they hold the
+//! other phase than the particle's surroundings at their height (more than half a cell
+//! off the waterline around the particle, [`super::immersion`]). Forced, they carried
+//! their fluid with the particle: a sphere moving through the interface dragged a
+//! one-cell collar or coat of the other phase along (a sphere of 500 kg/m³ released
+//! 0.25 R above its floating equilibrium, 8 cells per diameter, settled 2.3 % of its
+//! diameter too high, held up by the collar of air dragged below the waterline; a
+//! sphere settling from a light liquid into a heavy one kept a coat of the light one
+//! and settled 10–25 % too fast 12 diameters below the interface). No-slip is relaxed
+//! over one cell at the contact line: the slip a moving contact line needs.
+//!
 //! The force on the particles is Eq. 16 summed over their forced cells, with the
 //! hydrostatic pressure put back as the exact buoyancy of the represented volume (see
 //! [`super::resolved::forced_cell_forces`]). A momentum-exchange force
@@ -53,6 +66,10 @@
 
 use crate::flow::BodyForcing;
 use crate::mesh::{Mesh, Vec3};
+
+/// Default `[coupling] retraction`, defined with the case schema; chosen on Zick &
+/// Homsy's array (module doc above).
+pub use crate::case::DEFAULT_RETRACTION;
 
 /// Stiffness $\chi\Delta t/\rho$ of the forcing.
 pub const STIFFNESS: f64 = 1e3;
@@ -68,9 +85,6 @@ pub struct Forcing {
     /// Retraction $r_d$ of the forced surface, in cell sizes (`[coupling] retraction`).
     pub retraction: f64,
 }
-
-/// Default `[coupling] retraction` (module doc: chosen on Zick & Homsy's array).
-pub const DEFAULT_RETRACTION: f64 = 0.1;
 
 /// Interface cells closer than this many cell sizes to another particle's surface are
 /// left unforced.
@@ -146,7 +160,8 @@ impl Forcing {
         v: &[Vec3],
         w: &[Vec3],
         radius: &[f64],
-        rho: f64,
+        rho: &dyn Fn(usize) -> f64,
+        free_fluid: &dyn Fn(usize, usize) -> bool,
         dt: f64,
     ) {
         b.cells.clear();
@@ -159,7 +174,8 @@ impl Forcing {
         if self.mark.len() != mesh.n_local() {
             self.mark = vec![0; mesh.n_local()];
         }
-        let chi = STIFFNESS * rho / dt;
+        // The stiffness of each cell: its own density (a mixture's, in a two-phase flow).
+        let chi = |c: usize| STIFFNESS * rho(c) / dt;
         // The forced surface of particle i as seen from cell c (module doc).
         let retraction = self.retraction;
         let reff = |i: usize, c: usize| radius[i] - retraction * mesh.cell_volume[c].cbrt();
@@ -209,7 +225,7 @@ impl Forcing {
         for &(c, i) in &solid {
             b.stencil_start.push(b.stencil_face.len());
             b.cells.push(c);
-            b.chi.push(chi);
+            b.chi.push(chi(c));
             b.target.push(rigid(i, &mesh.cell_centre[c]));
             self.particle.push(i as u32);
         }
@@ -226,14 +242,14 @@ impl Forcing {
                 {
                     continue;
                 }
-                if near_other(i, &xn, n) {
+                if near_other(i, &xn, n) || free_fluid(i, n) {
                     self.mark[n] = 3;
                     free.push(n);
                     continue;
                 }
                 self.mark[n] = 2;
                 let shift = xn - mesh.cell_centre[n];
-                self.interface_cell(b, mesh, n, shift, i, x, reff(i, n), chi, &rigid);
+                self.interface_cell(b, mesh, n, shift, i, x, reff(i, n), chi(n), &rigid);
             }
         }
         // Owned cells beside a solid ghost cell (a solid cell of another rank), found
@@ -258,13 +274,13 @@ impl Forcing {
                 signed_gap(&ghost_at, &x[i], r) < 0.0
                     && signed_gap(&mesh.cell_centre[n], &x[i], r) >= 0.0
             }) {
-                if near_other(i, &mesh.cell_centre[n], n) {
+                if near_other(i, &mesh.cell_centre[n], n) || free_fluid(i, n) {
                     self.mark[n] = 3;
                     free.push(n);
                     continue;
                 }
                 self.mark[n] = 2;
-                self.interface_cell(b, mesh, n, Vec3::zeros(), i, x, reff(i, n), chi, &rigid);
+                self.interface_cell(b, mesh, n, Vec3::zeros(), i, x, reff(i, n), chi(n), &rigid);
             }
         }
         for &c in b.cells.iter().chain(&free) {
@@ -386,7 +402,8 @@ mod tests {
                 &[v],
                 &[w],
                 &[r],
-                1.0,
+                &|_| 1.0,
+                &|_, _| false,
                 1e-3,
             );
             let surface = r - retraction * h;

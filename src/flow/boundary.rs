@@ -11,11 +11,11 @@
 //! Every velocity kind but the outlet fixes the face flux $\mathbf u_b\cdot\mathbf S_f$,
 //! so the pressure has a zero-gradient (fixed-flux) condition there; only outlets fix p.
 
+use super::FlowError;
 use crate::case::{BoundaryKind, Case, ValueSpec};
 use crate::expr::Expr;
 use crate::fields::BoundaryCondition;
 use crate::mesh::{Mesh, Vec3};
-use crate::simulation::SimError;
 
 /// The velocity condition of one patch.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,19 +43,19 @@ pub struct FlowBoundaries {
     pub pressure_fixed: bool,
 }
 
-fn eval(spec: &ValueSpec, p: &Vec3, what: &str) -> Result<f64, SimError> {
+fn eval(spec: &ValueSpec, p: &Vec3, what: &str) -> Result<f64, FlowError> {
     match spec {
         ValueSpec::Number(v) => Ok(*v),
         ValueSpec::Expression(s) => Expr::parse(s)
             .map(|e| e.eval(p, 0.0))
-            .map_err(|m| SimError::Input(format!("{what}: {m}"))),
+            .map_err(|m| FlowError::Input(format!("{what}: {m}"))),
     }
 }
 
 impl FlowBoundaries {
     /// Resolves the case's sections against the mesh patches.
-    pub fn new(mesh: &Mesh, case: &Case) -> Result<FlowBoundaries, SimError> {
-        crate::simulation::check_boundary_names(mesh, case)?;
+    pub fn new(mesh: &Mesh, case: &Case) -> Result<FlowBoundaries, FlowError> {
+        case.check_boundary_names(mesh).map_err(FlowError::Input)?;
         let nb = mesh.n_faces() - mesh.n_internal;
         let mut fb = FlowBoundaries {
             velocity: Vec::new(),
@@ -65,13 +65,15 @@ impl FlowBoundaries {
             pressure_fixed: false,
         };
         for patch in &mesh.patches {
-            let bc = crate::simulation::boundary_section(mesh, case, &patch.name)?;
+            let bc = case
+                .boundary_section(mesh, &patch.name)
+                .map_err(FlowError::Input)?;
             let key = format!("boundary.{}", patch.name);
             let (u, p) = match bc.kind {
                 BoundaryKind::Wall => (VelocityBc::Fixed, BoundaryCondition::ZeroGradient),
                 BoundaryKind::MovingWall | BoundaryKind::Inlet => {
                     let spec = bc.velocity.as_ref().ok_or_else(|| {
-                        SimError::Input(format!("{key}: {:?} needs `velocity`", bc.kind))
+                        FlowError::Input(format!("{key}: {:?} needs `velocity`", bc.kind))
                     })?;
                     for f in patch.faces() {
                         let x = &mesh.face_centre[f];
@@ -99,7 +101,7 @@ impl FlowBoundaries {
                     (VelocityBc::Outlet, BoundaryCondition::FixedValue)
                 }
                 other => {
-                    return Err(SimError::Input(format!(
+                    return Err(FlowError::Input(format!(
                         "{key}: {other:?} is not a flow boundary type (wall, moving_wall, slip, inlet, outlet)"
                     )))
                 }

@@ -33,15 +33,45 @@
 pub mod boundary;
 
 use crate::case::{Case, FlowSettings, TimeScheme};
+use crate::diagnosis::{CellRef, Location, NonFinite, Violation};
 use crate::discretisation::convection::{self, ConvectionScheme};
 use crate::discretisation::fv_matrix::Assembler;
 use crate::discretisation::{fvc, fvm, FaceGeometry, FvMatrix};
+use crate::effect::{DtLimit, Effect, Metrics, OutputFields, StepInfo};
 use crate::fields::{flatten_mut, BoundaryCondition, ScalarField, VectorField};
+use crate::linalg::LinalgError;
 use crate::linalg::{Ksp, PVec};
 use crate::mesh::{Mesh, Vec3};
-use crate::simulation::SimError;
 use crate::timers::Timers;
 use boundary::FlowBoundaries;
+
+/// Why the flow cannot start or go on.
+#[derive(Debug, thiserror::Error)]
+pub enum FlowError {
+    /// The case and the mesh do not fit (a patch without a condition, a bad expression).
+    #[error("{0}")]
+    Input(String),
+    /// A linear solve or PETSc call failed.
+    #[error("{stage}: {source}")]
+    Solver {
+        /// Where it failed.
+        stage: String,
+        /// PETSc's error.
+        source: LinalgError,
+    },
+    /// A field became NaN or infinite.
+    #[error(transparent)]
+    NonFinite(#[from] NonFinite),
+}
+
+impl From<LinalgError> for FlowError {
+    fn from(source: LinalgError) -> Self {
+        FlowError::Solver {
+            stage: "flow: linear algebra".into(),
+            source,
+        }
+    }
+}
 
 /// Figures of one time step.
 #[derive(Debug, Clone, Default)]
@@ -85,7 +115,7 @@ pub struct BodyForcing {
     pub stencil_coeff: Vec<f64>,
 }
 
-/// Variable density (a free-surface flow, [`crate::interface::two_phase`]): the cell
+/// Variable density (a free-surface flow, [`crate::interface::free_surface`]): the cell
 /// densities of the new and the old time level, the boundary-face density and the face
 /// mass flux $\rho\phi$ of the step, consistent with the transport of the liquid fraction
 /// (so that $(\rho^{n+1}-\rho^n)V/\Delta t + \sum_f(\rho\phi)_f = 0$ in every cell, and the
@@ -189,6 +219,30 @@ pub struct Flow {
     /// The largest step the diffusion-number check has seen (without a momentum
     /// predictor; infinite once it has warned): checked again only for a longer step.
     diffusion_checked_dt: f64,
+    /// Continuity error of the current face flux, and the stage that made the flux (the
+    /// flow step, or the coupling correction after it).
+    continuity: (f64, &'static str),
+    /// Figures of the run so far.
+    pub stats: FlowStats,
+}
+
+/// Figures of a run's flow steps.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FlowStats {
+    /// Largest Courant number.
+    pub max_courant: f64,
+    /// Largest continuity error at the end of a step.
+    pub max_continuity: f64,
+    /// Momentum iterations.
+    pub u_iterations: i64,
+    /// Pressure iterations.
+    pub p_iterations: i64,
+    /// Pressure solves.
+    pub p_solves: usize,
+    /// Wall time in pressure solves [s].
+    pub p_solve_s: f64,
+    /// Wall time in momentum solves [s].
+    pub u_solve_s: f64,
 }
 
 fn ddt_coefficients(scheme: TimeScheme, first_step: bool) -> (f64, f64, f64) {
@@ -201,19 +255,19 @@ fn ddt_coefficients(scheme: TimeScheme, first_step: bool) -> (f64, f64, f64) {
 
 impl Flow {
     /// Builds fields from the initial conditions, the conditions and the solvers.
-    pub fn new(mesh: &Mesh, case: &Case) -> Result<Flow, SimError> {
+    pub fn new(mesh: &Mesh, case: &Case) -> Result<Flow, FlowError> {
         let settings = case
             .flow
             .clone()
-            .ok_or_else(|| SimError::Input("no [flow] section".into()))?;
+            .ok_or_else(|| FlowError::Input("no [flow] section".into()))?;
         let bcs = FlowBoundaries::new(mesh, case)?;
         let mut u = VectorField::new("U", mesh);
-        let eval = |spec: &crate::case::ValueSpec, x: &Vec3| -> Result<f64, SimError> {
+        let eval = |spec: &crate::case::ValueSpec, x: &Vec3| -> Result<f64, FlowError> {
             match spec {
                 crate::case::ValueSpec::Number(v) => Ok(*v),
                 crate::case::ValueSpec::Expression(s) => crate::expr::Expr::parse(s)
                     .map(|e| e.eval(x, 0.0))
-                    .map_err(|m| SimError::Input(format!("flow initial condition: {m}"))),
+                    .map_err(|m| FlowError::Input(format!("flow initial condition: {m}"))),
             }
         };
         for c in 0..mesh.n_local() {
@@ -241,9 +295,9 @@ impl Flow {
             .iter()
             .map(|v| *v != boundary::VelocityBc::Fixed)
             .collect();
-        let lsq = fvc::LeastSquares::with_neumann(mesh, &neumann_u).map_err(SimError::Input)?;
+        let lsq = fvc::LeastSquares::with_neumann(mesh, &neumann_u).map_err(FlowError::Input)?;
         let lsq_p =
-            fvc::LeastSquares::with_conditions(mesh, &bcs.pressure).map_err(SimError::Input)?;
+            fvc::LeastSquares::with_conditions(mesh, &bcs.pressure).map_err(FlowError::Input)?;
         let mu_f = vec![settings.viscosity; mesh.n_faces()];
         let skew_vec: Vec<Vec3> = (0..mesh.n_internal)
             .map(|f| {
@@ -323,6 +377,8 @@ impl Flow {
             needs_velocity_gradient,
             velocity_floor: 0.0,
             diffusion_checked_dt: 0.0,
+            continuity: (0.0, "flow"),
+            stats: FlowStats::default(),
         };
         flow.update_pressure_boundary(mesh);
         Ok(flow)
@@ -391,31 +447,29 @@ impl Flow {
         Some((self.kinetic_energy(mesh) - ke_exact).abs() / ke_exact.max(f64::MIN_POSITIVE))
     }
 
-    fn check_finite(&self, mesh: &Mesh, stage: &str) -> Result<(), SimError> {
-        let bad_u = (0..mesh.n_owned).find(|&c| !self.u.values[c].iter().all(|v| v.is_finite()));
-        let bad_p = (0..mesh.n_owned).find(|&c| !self.p.values[c].is_finite());
-        let (field, cell) = match (bad_u, bad_p) {
-            (Some(c), _) => ("U", Some(c)),
-            (None, Some(c)) => ("p", Some(c)),
-            _ => ("", None),
-        };
+    fn check_finite(&self, mesh: &Mesh, stage: &str) -> Result<(), FlowError> {
+        let finite = self.u.values[..mesh.n_owned]
+            .iter()
+            .all(|v| v.iter().all(|x| x.is_finite()))
+            && self.p.values[..mesh.n_owned].iter().all(|x| x.is_finite());
         // Every rank must take the same branch.
-        let any = mesh.max(if cell.is_some() { 1.0 } else { 0.0 }) > 0.0;
-        if !any {
+        if mesh.max(if finite { 0.0 } else { 1.0 }) == 0.0 {
             return Ok(());
         }
-        let c = cell.unwrap_or(0);
-        Err(SimError::NonFinite {
-            stage: format!("step {}: {stage}", self.steps + 1),
-            field: if cell.is_some() {
-                field.into()
-            } else {
-                "U or p (another rank)".into()
-            },
-            cell: mesh.global_id(c),
-            element_tag: mesh.element_tag.get(c).copied().unwrap_or(0),
-            centre: mesh.cell_centre.get(c).copied().unwrap_or_default(),
-        })
+        let stage = format!("step {}: {stage}", self.steps + 1);
+        let u = crate::fields::flatten(&self.u.values);
+        let (field, cell) = match crate::diagnosis::first_non_finite(mesh, u, 3) {
+            Some(c) => ("U", c),
+            None => (
+                "p",
+                crate::diagnosis::first_non_finite(mesh, &self.p.values, 1).unwrap_or_default(),
+            ),
+        };
+        Err(FlowError::NonFinite(NonFinite {
+            stage,
+            field: field.into(),
+            cell,
+        }))
     }
 
     /// Boundary values of the pressure from its conditions (fixed values on outlets, zero
@@ -436,8 +490,61 @@ impl Flow {
         self.mixture.as_ref().map_or(self.rho, |m| m.rho[c])
     }
 
+    /// A free-surface flow: density and viscosity per cell and face.
+    pub fn has_mixture(&self) -> bool {
+        self.mixture.is_some()
+    }
+
+    /// Sets the density of some owned cells of a mixture for the coming step (the fluid
+    /// inside resolved particles, [`crate::coupling`]), then their ghosts. Nothing
+    /// without a mixture.
+    pub fn set_cell_densities(&mut self, mesh: &Mesh, cells: &[(usize, f64)]) {
+        let Some(m) = self.mixture.as_mut() else {
+            return;
+        };
+        for &(c, rho) in cells {
+            m.rho[c] = rho;
+        }
+        mesh.exchange(&mut m.rho, 1);
+    }
+
+    /// Sets the viscosity of some local faces of a mixture for the coming step (the
+    /// faces of the fluid inside resolved particles, [`crate::coupling`]).
+    pub fn set_face_viscosities(&mut self, faces: &[(usize, f64)]) {
+        if self.mixture.is_none() {
+            return;
+        }
+        for &(f, mu) in faces {
+            self.mu_f[f] = mu;
+        }
+    }
+
+    /// Face viscosities of every local face [Pa s].
+    pub fn face_viscosity(&self) -> &[f64] {
+        &self.mu_f
+    }
+
+    /// The force density of a mixture in the owned cells [N/m³]: the balanced face
+    /// forces the correctors use (pressure, buoyancy $-(\mathbf g\cdot\mathbf x)\nabla\rho$,
+    /// surface tension) reconstructed at the cells, plus the body part of gravity — that
+    /// is $-\nabla p + \rho\mathbf g + \mathbf F_{st}$, zero in a fluid at rest. `None`
+    /// without a mixture. Collective (the pressure gradient of a non-orthogonal
+    /// correction).
+    pub fn force_density(&self, mesh: &Mesh) -> Option<Vec<Vec3>> {
+        self.mixture.as_ref()?;
+        let body = self.body_face_forces(mesh);
+        let grad_p =
+            (self.settings.non_orthogonal_correctors > 0).then(|| self.lsq_p.grad(mesh, &self.p));
+        let faces = self.face_forces(mesh, &body, grad_p.as_deref());
+        let mut f = self.reconstruct(mesh, &faces);
+        for (c, v) in f.iter_mut().enumerate() {
+            *v += self.density(c) * self.g_body;
+        }
+        Some(f)
+    }
+
     /// Density on boundary face `k` (indexed like boundary values) [kg/m³].
-    fn boundary_density(&self, k: usize) -> f64 {
+    pub fn boundary_density(&self, k: usize) -> f64 {
         self.mixture
             .as_ref()
             .map_or(self.rho, |m| m.rho_boundary[k])
@@ -491,6 +598,61 @@ impl Flow {
             }
         }
         self.update_pressure_boundary(mesh);
+    }
+
+    /// Replaces the pressure of a mixture at rest by its discrete hydrostatic
+    /// equilibrium: $p_{rgh}$ with $\sum_f a_f\,[(p_N-p_P) + (\mathbf g\cdot\mathbf x_f)(\rho_N-\rho_P)] = 0$
+    /// in every cell (the balanced face forces of a fluid at rest, with unit
+    /// coefficients), one solve with the pressure's solver. Where the interface is a
+    /// mesh plane every face force then vanishes exactly; elsewhere it is their least
+    /// squares. Used before the first step of a free-surface flow with resolved
+    /// particles: the flow's first pressure solve recovers the equilibrium from any
+    /// start, but not inside the forced cells, whose rows carry the forcing's tiny
+    /// $(V/a_P)$, and the mismatch at their boundary seeded spurious currents that the
+    /// viscosity takes a second to damp (a sphere held across a water/air interface,
+    /// 8 cells per diameter: 9e-5 m/s in the air from a start at p = 0). Collective.
+    pub fn settle_hydrostatic(&mut self, mesh: &Mesh) -> Result<(), FlowError> {
+        if self.mixture.is_none() || self.g_rgh == Vec3::zeros() {
+            return Ok(());
+        }
+        let mut unit: Vec<f64> = vec![1.0; mesh.n_faces()];
+        for (i, patch) in mesh.patches.iter().enumerate() {
+            if self.bcs.flux_fixed(i) {
+                for f in patch.faces() {
+                    unit[f] = 0.0;
+                }
+            }
+        }
+        let body = self.body_face_forces(mesh);
+        let m = fvm::laplacian(mesh, &self.geom, &unit, &self.p);
+        self.p_asm.assemble(mesh, &m)?;
+        let flux: Vec<f64> = body.iter().zip(&unit).map(|(b, u)| b * u).collect();
+        let div = fvc::div(mesh, &flux);
+        let mut rhs: Vec<f64> = (0..mesh.n_owned)
+            .map(|c| m.source[c] - div[c] * mesh.cell_volume[c])
+            .collect();
+        if !self.bcs.pressure_fixed {
+            let mean = mesh.sum(rhs.iter().sum()) / mesh.n_global as f64;
+            for r in rhs.iter_mut() {
+                *r -= mean;
+            }
+        }
+        self.p_ksp.set_reuse_preconditioner(false)?;
+        self.b.copy_from_local(&rhs)?;
+        self.x.copy_from_local(&self.p.values[..mesh.n_owned])?;
+        self.p_ksp
+            .solve(&self.b, &mut self.x)
+            .map_err(|e| FlowError::Solver {
+                stage: "initial hydrostatic pressure".into(),
+                source: e,
+            })?;
+        self.x.copy_to_local(&mut self.p.values[..mesh.n_owned])?;
+        self.p.exchange(mesh);
+        self.update_pressure_boundary(mesh);
+        // The flow's own matrix is assembled, and its preconditioner set up, at the
+        // first step.
+        self.p_rebuild = true;
+        Ok(())
     }
 
     /// A velocity scale of the forces the step sees besides gravity [m/s] (surface
@@ -669,7 +831,7 @@ impl Flow {
         mesh: &Mesh,
         dt: f64,
         timers: &mut Timers,
-    ) -> Result<StepReport, SimError> {
+    ) -> Result<StepReport, FlowError> {
         let mut report = StepReport {
             courant: self.courant(mesh, dt),
             ..Default::default()
@@ -716,7 +878,7 @@ impl Flow {
                     let stats =
                         self.u_ksp
                             .solve(&self.b, &mut self.x)
-                            .map_err(|e| SimError::Solver {
+                            .map_err(|e| FlowError::Solver {
                                 stage: format!(
                                     "step {}: momentum predictor U{}",
                                     self.steps + 1,
@@ -847,6 +1009,14 @@ impl Flow {
         }
         self.check_finite(mesh, "end of step")?;
         self.steps += 1;
+        self.continuity = (report.continuity, "flow");
+        let st = &mut self.stats;
+        st.max_courant = st.max_courant.max(report.courant);
+        st.u_iterations += report.u_iterations as i64;
+        st.p_iterations += report.p_iterations as i64;
+        st.p_solves += report.p_solves;
+        st.p_solve_s += report.p_solve_s;
+        st.u_solve_s += report.u_solve_s;
         Ok(report)
     }
 
@@ -1023,7 +1193,7 @@ impl Flow {
         p_matrix: &FvMatrix,
         body: Option<&[f64]>,
         report: &mut StepReport,
-    ) -> Result<(), SimError> {
+    ) -> Result<(), FlowError> {
         // H/a_P per component.
         let mut hbya = vec![Vec3::zeros(); mesh.n_local()];
         for k in 0..3 {
@@ -1124,7 +1294,7 @@ impl Flow {
             let (stats, failed) = self
                 .p_ksp
                 .solve_or_switch_pc(&self.b, &mut self.x, "gamg")
-                .map_err(|e| SimError::Solver {
+                .map_err(|e| FlowError::Solver {
                     stage: format!("step {}: pressure", self.steps + 1),
                     source: e,
                 })?;
@@ -1218,9 +1388,8 @@ impl Flow {
         }
     }
 
-    /// The owned cell with the largest $|\nabla\cdot\phi - s|V$ over all ranks: (global
-    /// id, gmsh tag, centre). Collective.
-    pub fn worst_divergence(&self, mesh: &Mesh) -> (usize, usize, Vec3) {
+    /// The owned cell with the largest $|\nabla\cdot\phi - s|V$ over all ranks. Collective.
+    pub fn worst_divergence(&self, mesh: &Mesh) -> CellRef {
         let div = fvc::div(mesh, &self.phi);
         let mut best = (-1.0, 0usize);
         for c in 0..mesh.n_owned {
@@ -1230,24 +1399,136 @@ impl Flow {
             }
         }
         let worst = mesh.max(best.0);
-        // The rank holding it reports; ids travel as floats (exact below 2^53).
+        // The holder with the largest global id reports (ids travel as floats, exact
+        // below 2^53).
         let mine = if best.0 == worst && mesh.n_owned > 0 {
             mesh.global_id(best.1) as f64
         } else {
             -1.0
         };
         let id = mesh.max(mine);
-        let c = best.1;
-        if mine == id && mesh.n_owned > 0 {
-            (id as usize, mesh.element_tag[c], mesh.cell_centre[c])
-        } else {
-            (id.max(0.0) as usize, 0, Vec3::zeros())
-        }
+        CellRef::shared(mesh, (mine == id && mesh.n_owned > 0).then_some(best.1))
     }
 
     /// Time steps taken.
     pub fn steps(&self) -> usize {
         self.steps
+    }
+
+    /// Records the continuity error of a flux that a later stage of the step made (the
+    /// coupling correction), for the step's check.
+    pub fn set_continuity(&mut self, continuity: f64, stage: &'static str) {
+        self.continuity = (continuity, stage);
+    }
+
+    /// Largest $|\mathbf u_P|$ over all ranks [m/s].
+    pub fn max_speed(&self, mesh: &Mesh) -> f64 {
+        mesh.max(
+            self.u.values[..mesh.n_owned]
+                .iter()
+                .map(|u| u.norm())
+                .fold(0.0, f64::max),
+        )
+    }
+
+    /// The fields a step changes, for the last good state.
+    pub fn snapshot(&self, into: &mut FlowSnapshot) {
+        into.u.clone_from(&self.u.values);
+        into.p.clone_from(&self.p.values);
+        into.phi.clone_from(&self.phi);
+    }
+
+    /// Puts back a [`Flow::snapshot`] (the boundary values follow the cells).
+    pub fn restore(&mut self, mesh: &Mesh, from: &FlowSnapshot) {
+        self.u.values.clone_from(&from.u);
+        self.p.values.clone_from(&from.p);
+        self.phi.clone_from(&from.phi);
+        let mut boundary = std::mem::take(&mut self.u.boundary);
+        self.bcs
+            .update_velocity(mesh, &self.u.values, &mut boundary);
+        self.u.boundary = boundary;
+        self.update_pressure_boundary(mesh);
+    }
+}
+
+/// The flow's part of the last good state.
+#[derive(Debug, Clone, Default)]
+pub struct FlowSnapshot {
+    u: Vec<Vec3>,
+    p: Vec<f64>,
+    phi: Vec<f64>,
+}
+
+impl Effect for Flow {
+    fn name(&self) -> &'static str {
+        "flow"
+    }
+
+    /// The Courant limit of an adaptive step: the step that would have given
+    /// `max_courant` with the last face flux.
+    fn dt_limit(&self, mesh: Option<&Mesh>, last_dt: f64) -> Option<DtLimit> {
+        let co_max = self.settings.max_courant?;
+        let co = self.courant(mesh?, last_dt);
+        Some(DtLimit {
+            dt: if co > 0.0 {
+                last_dt * co_max / co
+            } else {
+                f64::INFINITY
+            },
+            name: "courant",
+        })
+    }
+
+    /// The continuity error of the step's final flux against `flow.max_continuity_error`.
+    fn check(&mut self, mesh: Option<&Mesh>, at: &StepInfo) -> Result<(), Violation> {
+        let (value, stage) = self.continuity;
+        self.stats.max_continuity = self.stats.max_continuity.max(value);
+        let limit = self.settings.max_continuity_error;
+        match mesh {
+            Some(mesh) if value > limit => Err(Violation {
+                step: at.step,
+                time: at.time,
+                stage,
+                constraint: "continuity error",
+                value,
+                limit,
+                location: Location::Cell(self.worst_divergence(mesh)),
+            }),
+            _ => Ok(()),
+        }
+    }
+
+    fn metrics(&self, mesh: Option<&Mesh>, t: f64, m: &mut Metrics) {
+        let Some(mesh) = mesh else { return };
+        let st = &self.stats;
+        let steps = self.steps.max(1) as f64;
+        m.insert("max_continuity_error".into(), st.max_continuity);
+        m.insert("kinetic_energy".into(), self.kinetic_energy(mesh));
+        m.insert("max_velocity".into(), self.max_speed(mesh));
+        m.insert(
+            "u_iterations_per_step".into(),
+            st.u_iterations as f64 / steps,
+        );
+        m.insert(
+            "p_iterations_per_solve".into(),
+            st.p_iterations as f64 / st.p_solves.max(1) as f64,
+        );
+        m.insert("p_solve_s".into(), st.p_solve_s);
+        m.insert("u_solve_s".into(), st.u_solve_s);
+        if let Some(e) = self.velocity_error(mesh, t) {
+            m.insert("velocity_l2_error".into(), e);
+        }
+        if let Some(e) = self.kinetic_energy_error(mesh, t) {
+            m.insert("kinetic_energy_error".into(), e);
+        }
+    }
+
+    fn output(&self, mesh: &Mesh, fields: &mut OutputFields) {
+        fields.scalar("p", self.pressure(mesh));
+        if self.mixture.is_some() {
+            fields.scalar("p_rgh", self.p.owned(mesh).to_vec());
+        }
+        fields.vector("U", self.u.values[..mesh.n_owned].to_vec());
     }
 }
 

@@ -62,6 +62,8 @@ use crate::discretisation::FaceGeometry;
 use crate::fields::ScalarField;
 use crate::mesh::{Mesh, Vec3};
 
+pub use crate::case::CurvatureMethod;
+
 /// Cells with $\epsilon < \alpha < 1 - \epsilon$ carry an interface.
 pub const CUT_EPSILON: f64 = 1e-6;
 
@@ -80,19 +82,6 @@ const FIT_LAYERS: usize = 2;
 
 /// Values per cut-cell record: global id, centroid (3), normal (3), polygon area.
 const RECORD: usize = 8;
-
-/// How the cut cells' curvature is estimated (`[free_surface] curvature`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CurvatureMethod {
-    /// Height functions of $\alpha$ where the mesh has columns, the paraboloid fit where
-    /// it has none (the module doc).
-    #[default]
-    HeightFunction,
-    /// $-\nabla\cdot(\nabla\phi/|\nabla\phi|)$ of the reinitialised level set
-    /// ([`super::level_set`]), i-CLSVoF's estimate; needs the filter.
-    LevelSet,
-}
 
 /// The curvature estimator on one mesh.
 pub struct Curvature {

@@ -1,6 +1,6 @@
-//! The liquid fraction carried by a prescribed velocity: the classic advection tests of
-//! a VoF scheme (Zalesak's slotted disk, Rider & Kothe's single vortex) on the polyhedral
-//! mesh, with the flow solver left out.
+//! A prescribed velocity in place of the flow stage: the classic advection tests of a VoF
+//! scheme (Zalesak's slotted disk, Rider & Kothe's single vortex) on the polyhedral mesh,
+//! with the flow solver left out.
 //!
 //! The velocity is given by a vector potential, $\mathbf u = \nabla\times\mathbf A$, and
 //! each face flux is its circulation $\phi_f = \oint_{\partial f}\mathbf A\cdot d\mathbf l$
@@ -9,25 +9,14 @@
 //! sum to zero to round-off on any mesh, as a converged pressure solve makes them in a
 //! flow run.
 //!
-//! Reported (`summary.json`): `volume_change_per_step` (largest $|V^{n+1} - V^n +
-//! \text{outflow}|/V^0$), `volume_drift` ($|V^{end} - V^0|/V^0$), `alpha_min`/`alpha_max`
-//! over the run, `shape_error` ($\sum_P V_P|\alpha_P - \alpha^0_P| / \sum_P V_P\alpha^0_P$,
-//! the L1 error of a flow that returns the liquid to where it started), `max_courant`,
-//! steps and `cell_steps_per_s`.
+//! The effect states the Courant limit of an adaptive step from the last flux and
+//! reports `flux_divergence_defect`, the largest $\Delta t|\nabla\cdot\phi|$ (the
+//! transport's boundedness defect per step; round-off here).
 
-use std::collections::BTreeMap;
-use std::time::Instant;
-
-use mpi::topology::{Communicator, SimpleCommunicator};
-
-use super::vof::{liquid_volume, VofAdvection};
-use crate::case::Case;
+use super::vof::VofAdvection;
+use crate::effect::{DtLimit, Effect, Metrics};
 use crate::expr::Expr;
-use crate::fields::{BoundaryCondition, ScalarField};
-use crate::io::xdmf::XdmfWriter;
-use crate::io::Summary;
 use crate::mesh::{Mesh, Vec3};
-use crate::simulation::{RunOptions, SimError};
 
 /// Gauss–Legendre points and weights on [0, 1].
 const GAUSS: [(f64, f64); 3] = [
@@ -123,158 +112,61 @@ fn divergence_defect(mesh: &Mesh, phi: &[f64], dt: f64) -> f64 {
     mesh.max(d.iter().map(|x| x.abs() * dt).fold(0.0, f64::max))
 }
 
-/// Runs a `[free_surface.kinematic]` case.
-pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<Summary, SimError> {
-    let rank = comm.rank();
-    let fs = case
-        .free_surface
-        .as_ref()
-        .ok_or_else(|| SimError::Input("no [free_surface] section".into()))?;
-    let (potential, time) = fs
-        .kinematic
-        .as_ref()
-        .ok_or_else(|| SimError::Input("no [free_surface.kinematic] section".into()))?;
-    let (mesh, quality, mut timers, started) = crate::simulation::start_run(case, comm)?;
-    let (scheme, mut alpha, alpha0) = {
-        let _t = timers.scope("setup");
-        let scheme =
-            VofAdvection::new(&mesh, fs.compression, fs.time_scheme).map_err(SimError::Input)?;
-        let mut alpha = ScalarField::new(
-            "alpha",
-            &mesh,
-            vec![BoundaryCondition::ZeroGradient; mesh.patches.len()],
-        );
-        alpha.values = super::init::volume_fraction(&mesh, &fs.initial, fs.initial_depth);
-        alpha.update_boundary(&mesh);
-        let alpha0 = alpha.values.clone();
-        (scheme, alpha, alpha0)
-    };
-    let v0 = liquid_volume(&mesh, &alpha.values);
-    if v0 <= 0.0 {
-        return Err(SimError::Input(format!(
-            "{}: free_surface.initial puts no liquid in the mesh",
-            case.path.display()
-        )));
+/// A prescribed divergence-free velocity $\nabla\times\mathbf A$ as face fluxes.
+pub struct PrescribedFlow {
+    potential: [Expr; 3],
+    edges: EdgeFluxes,
+    max_courant: Option<f64>,
+    /// The face flux of the last step (at its middle) [m³/s].
+    pub phi: Vec<f64>,
+    max_defect: f64,
+}
+
+impl PrescribedFlow {
+    /// The case's prescribed velocity, if it has one (`[free_surface.kinematic]`), with
+    /// the fluxes at $t = 0$ (the first step's Courant number).
+    pub fn from_case(mesh: &Mesh, case: &crate::case::Case) -> Option<PrescribedFlow> {
+        let (potential, time) = case.free_surface.as_ref()?.kinematic.as_ref()?;
+        let edges = EdgeFluxes::new(mesh);
+        let phi = edges.fluxes(mesh, potential, 0.0);
+        Some(PrescribedFlow {
+            potential: potential.clone(),
+            edges,
+            max_courant: time.limits.max_courant,
+            phi,
+            max_defect: 0.0,
+        })
     }
-    crate::log0!(
-        rank,
-        "meniscus: free surface (kinematic) on {} cells, {} rank(s); liquid volume {v0:.6e} m3",
-        mesh.n_global,
-        mesh.size()
-    );
 
-    let (out, mut writer) = crate::simulation::open_output(case, opts, &mesh, comm)?;
-    let write = |w: &mut Option<XdmfWriter>, a: &ScalarField, t: f64| -> Result<(), SimError> {
-        if let Some(w) = w.as_mut() {
-            w.write(t, &[("alpha", a.owned(&mesh))], &[])?;
-        }
-        Ok(())
-    };
-    write(&mut writer, &alpha, 0.0)?;
-
-    let interval = time.write_interval.unwrap_or(time.end_time);
-    let mut next_write = interval.min(time.end_time);
-    let (mut t, mut dt, mut steps) = (0.0f64, time.limits.dt, 0usize);
-    let (mut max_co, mut max_change, mut max_defect) = (0.0f64, 0.0f64, 0.0f64);
-    let (mut amin, mut amax) = (f64::INFINITY, f64::NEG_INFINITY);
-    let edges = EdgeFluxes::new(&mesh);
-    let mut last_phi = {
-        let _t = timers.scope("fluxes");
-        edges.fluxes(&mesh, potential, 0.0)
-    };
-    let loop_start = Instant::now();
-    let mut last_log = Instant::now();
-    while t < time.end_time * (1.0 - 1e-12) {
-        let step = crate::step::choose_dt_with(
-            &time.limits,
-            || VofAdvection::courant(&mesh, &last_phi, dt),
-            dt,
-            next_write - t,
-        );
-        let phi = {
-            let _t = timers.scope("fluxes");
-            edges.fluxes(&mesh, potential, t + 0.5 * step.dt)
-        };
-        let report = {
-            let _t = timers.scope("advection");
-            scheme.advance(&mesh, &mut alpha, &phi, step.dt).1
-        };
-        max_defect = max_defect.max(divergence_defect(&mesh, &phi, step.dt));
-        steps += 1;
-        t += step.dt;
-        if time.limits.max_courant.is_some() {
-            dt = step.target;
-        }
-        if !(report.min.is_finite() && report.max.is_finite()) {
-            let bad = (0..mesh.n_owned)
-                .find(|&c| !alpha.values[c].is_finite())
-                .unwrap_or(0);
-            return Err(SimError::NonFinite {
-                stage: format!("free-surface advection, step {steps}"),
-                field: "alpha".into(),
-                cell: mesh.global_id(bad),
-                element_tag: mesh.element_tag.get(bad).copied().unwrap_or(0),
-                centre: mesh.cell_centre[bad],
-            });
-        }
-        max_co = max_co.max(report.courant);
-        amin = amin.min(report.min);
-        amax = amax.max(report.max);
-        max_change = max_change
-            .max((report.volume_after - report.volume_before + report.boundary_outflow).abs() / v0);
-        last_phi = phi;
-        if opts.progress
-            && (last_log.elapsed().as_secs_f64() > 2.0 || t >= time.end_time * (1.0 - 1e-12))
-        {
-            crate::log0!(
-                rank,
-                "step {steps:>6}  t = {t:.5e}  dt = {:.3e} ({})  Co = {:.3}  alpha in [{:.3e}, 1 + {:.3e}]  volume change {:.2e}",
-                step.dt,
-                step.why.name(),
-                report.courant,
-                report.min,
-                report.max - 1.0,
-                (report.volume_after - report.volume_before + report.boundary_outflow).abs() / v0
-            );
-            last_log = Instant::now();
-        }
-        if t >= next_write * (1.0 - 1e-12) {
-            let _t = timers.scope("output");
-            write(&mut writer, &alpha, t)?;
-            next_write = (next_write + interval).min(time.end_time);
-        }
+    /// The face fluxes at the middle of the step from `t` to `t + dt`, kept as the
+    /// step's flux.
+    pub fn advance(&mut self, mesh: &Mesh, t: f64, dt: f64) -> &[f64] {
+        self.phi = self.edges.fluxes(mesh, &self.potential, t + 0.5 * dt);
+        self.max_defect = self.max_defect.max(divergence_defect(mesh, &self.phi, dt));
+        &self.phi
     }
-    let loop_s = loop_start.elapsed().as_secs_f64();
-    let v_end = liquid_volume(&mesh, &alpha.values);
-    let shape = mesh.sum(
-        (0..mesh.n_owned)
-            .map(|c| (alpha.values[c] - alpha0[c]).abs() * mesh.cell_volume[c])
-            .sum::<f64>(),
-    ) / v0;
+}
 
-    let mut metrics = crate::simulation::time_loop_metrics(&mesh, steps, t, loop_s, max_co);
-    metrics.insert("liquid_volume".to_string(), v0);
-    metrics.insert("volume_change_per_step".to_string(), max_change);
-    metrics.insert("volume_drift".to_string(), (v_end - v0).abs() / v0);
-    metrics.insert("alpha_min".to_string(), amin);
-    metrics.insert("alpha_max".to_string(), amax);
-    metrics.insert("flux_divergence_defect".to_string(), max_defect);
-    metrics.insert("shape_error".to_string(), shape);
-    metrics.insert(
-        "h".to_string(),
-        (quality.volume / mesh.n_global as f64).cbrt(),
-    );
-    metrics.insert("dt".to_string(), time.limits.dt);
-    let summary = crate::simulation::summarise(
-        case,
-        &mesh,
-        started,
-        metrics,
-        &timers,
-        BTreeMap::new(),
-        &quality,
-    );
-    drop(writer);
-    crate::simulation::write_summary(&summary, &out, rank)?;
-    Ok(summary)
+impl Effect for PrescribedFlow {
+    fn name(&self) -> &'static str {
+        "prescribed velocity"
+    }
+
+    /// The Courant limit of an adaptive step, from the last step's flux.
+    fn dt_limit(&self, mesh: Option<&Mesh>, last_dt: f64) -> Option<DtLimit> {
+        let co_max = self.max_courant?;
+        let co = VofAdvection::courant(mesh?, &self.phi, last_dt);
+        Some(DtLimit {
+            dt: if co > 0.0 {
+                last_dt * co_max / co
+            } else {
+                f64::INFINITY
+            },
+            name: "courant",
+        })
+    }
+
+    fn metrics(&self, _mesh: Option<&Mesh>, _t: f64, m: &mut Metrics) {
+        m.insert("flux_divergence_defect".into(), self.max_defect);
+    }
 }

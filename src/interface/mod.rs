@@ -14,24 +14,31 @@
 //!   filtered) and the balanced-force surface-tension face force;
 //! - [`level_set`]: the level set built from $\alpha$ and reinitialised (i-CLSVoF's),
 //!   its normal and curvature (`curvature = "level_set"`);
-//! - [`bubble`]: a rising bubble's centroid, rise velocity and circularity (Hysing
-//!   et al. 2009's benchmark quantities) against reference values and curves;
-//! - [`sessile`]: a sessile drop's cap height and contact radius against the
-//!   equilibrium cap of its volume and contact angle;
-//! - [`two_phase`]: the free-surface flow: $\alpha$ moved by the flow, the mixture's
-//!   density, viscosity and mass flux handed to [`crate::flow`];
-//! - [`kinematic`]: runs the transport in a prescribed divergence-free velocity (the
-//!   classic advection tests), reporting volume conservation, bounds and shape error.
+//! - [`free_surface`]: the free surface as an effect of the step: $\alpha$ moved by the
+//!   flow's (or a prescribed) face flux, the mixture's density, viscosity and mass flux
+//!   handed to [`crate::flow`], the checks on $\alpha$;
+//! - [`kinematic`]: a prescribed divergence-free velocity in place of the flow (the
+//!   classic advection tests).
+//!
+//! The surface-tension force built on the curvature is its own effect
+//! ([`crate::surface_tension`]); the measurements of drops, fronts and bubbles are
+//! observers ([`crate::observe`]).
 //!
 //! A case without `[free_surface]` builds none of this.
 
-pub mod bubble;
 pub mod curvature;
+pub mod free_surface;
 pub mod heights;
 pub mod init;
 pub mod kinematic;
 pub mod level_set;
 pub mod plic;
-pub mod sessile;
-pub mod two_phase;
 pub mod vof;
+
+/// Why the free surface cannot be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum InterfaceError {
+    /// The case and the mesh do not fit.
+    #[error("{0}")]
+    Input(String),
+}

@@ -31,21 +31,7 @@ use crate::discretisation::fvc::{self, LeastSquares};
 use crate::fields::ScalarField;
 use crate::mesh::{Mesh, Vec3};
 
-/// Interface compression coefficient $c_\alpha$ (interFoam's usual 1).
-pub const DEFAULT_COMPRESSION: f64 = 1.0;
-
-/// Time integration of the transport.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum VofTime {
-    /// Forward Euler (interFoam's explicit MULES): first order in time.
-    Euler,
-    /// Heun's two-stage method (strong-stability-preserving RK2, Shu & Osher 1988): two
-    /// limited Euler stages and their mean, so bounded and conservative as each stage is;
-    /// second order for smooth data, at twice the cost.
-    #[default]
-    Rk2,
-}
+pub use crate::case::VofTime;
 
 /// The advection scheme on one mesh.
 pub struct VofAdvection {

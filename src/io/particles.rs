@@ -65,7 +65,7 @@ use std::path::{Path, PathBuf};
 use hdf5::{Group, H5Type};
 
 use super::xdmf::xml_escape;
-use crate::particles::Vec3;
+use crate::mesh::Vec3;
 
 /// Version of the HDF5 layout above (attribute `format_version`).
 const FORMAT_VERSION: u32 = 1;

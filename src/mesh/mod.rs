@@ -147,6 +147,17 @@ impl Patch {
     }
 }
 
+/// The cells one rank owns: how many and the bounding box of their centres [m].
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize, Default, PartialEq)]
+pub struct RankPart {
+    /// Owned cells.
+    pub cells: usize,
+    /// Smallest cell-centre coordinates.
+    pub min: [f64; 3],
+    /// Largest cell-centre coordinates.
+    pub max: [f64; 3],
+}
+
 /// One rank's part of the mesh with its ghost layer and geometry.
 pub struct Mesh {
     /// Communicator the mesh is distributed over (a duplicate of the caller's).
@@ -335,7 +346,7 @@ impl Mesh {
     }
 
     /// The owned cells of every rank and the bounding box of their centres (collective).
-    pub fn partition(&self) -> Vec<crate::io::RankPart> {
+    pub fn partition(&self) -> Vec<RankPart> {
         let mut mine = [
             self.n_owned as f64,
             f64::MAX,
@@ -354,7 +365,7 @@ impl Mesh {
         let mut all = vec![0.0f64; 7 * self.size()];
         self.comm.all_gather_into(&mine[..], &mut all[..]);
         all.chunks(7)
-            .map(|r| crate::io::RankPart {
+            .map(|r| RankPart {
                 cells: r[0] as usize,
                 min: [r[1], r[2], r[3]],
                 max: [r[4], r[5], r[6]],

@@ -1130,6 +1130,74 @@ impl Dem {
     pub fn invalidate(&mut self) {
         self.forces_valid = false;
     }
+
+    /// Copies what a step changes — the particles, the contact history (tangential
+    /// springs of particle and wall pairs), the neighbour-list schedule, the clock —
+    /// into `into` (its buffers reused).
+    pub fn save_state(&self, into: &mut DemState) {
+        let s = into;
+        s.particles.clone_from(&self.particles);
+        s.pair_i.clone_from(&self.pair_i);
+        s.pair_j.clone_from(&self.pair_j);
+        s.pair_shift.clone_from(&self.pair_shift);
+        s.pair_xi.clone_from(&self.pair_xi);
+        s.row_start.clone_from(&self.row_start);
+        s.wall_pairs.clone_from(&self.wall_pairs);
+        s.x_build.clone_from(&self.x_build);
+        s.need_rebuild = self.need_rebuild;
+        s.forces_valid = self.forces_valid;
+        s.dt = self.dt;
+        s.time = self.time;
+        s.step = self.step;
+        s.next_id = self.next_id;
+        s.stats = self.stats;
+    }
+
+    /// Puts back a state saved by [`Dem::save_state`].
+    pub fn restore_state(&mut self, s: &DemState) {
+        self.particles.clone_from(&s.particles);
+        self.pair_i.clone_from(&s.pair_i);
+        self.pair_j.clone_from(&s.pair_j);
+        self.pair_shift.clone_from(&s.pair_shift);
+        self.pair_xi.clone_from(&s.pair_xi);
+        self.row_start.clone_from(&s.row_start);
+        self.wall_pairs.clone_from(&s.wall_pairs);
+        self.x_build.clone_from(&s.x_build);
+        self.need_rebuild = s.need_rebuild;
+        self.forces_valid = s.forces_valid;
+        self.dt = s.dt;
+        self.time = s.time;
+        self.step = s.step;
+        self.next_id = s.next_id;
+        self.stats = s.stats;
+    }
+}
+
+/// What a DEM step changes ([`Dem::save_state`]): the last good state of a run.
+#[derive(Debug, Clone, Default)]
+pub struct DemState {
+    particles: ParticleSet,
+    pair_i: Vec<u32>,
+    pair_j: Vec<u32>,
+    pair_shift: Vec<Vec3>,
+    pair_xi: Vec<Vec3>,
+    row_start: Vec<u32>,
+    wall_pairs: Vec<WallPair>,
+    x_build: Vec<Vec3>,
+    need_rebuild: bool,
+    forces_valid: bool,
+    dt: f64,
+    time: f64,
+    step: u64,
+    next_id: u64,
+    stats: DemStats,
+}
+
+impl DemState {
+    /// The saved particles.
+    pub fn particles(&self) -> &ParticleSet {
+        &self.particles
+    }
 }
 
 #[cfg(test)]

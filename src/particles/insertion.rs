@@ -12,6 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use super::dem::{Domain, NewParticle};
 use super::walls::{Wall, WallShape};
 use super::Vec3;
+use crate::case::particles::Lattice;
 
 /// Why a set cannot be inserted. Names the particle.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -58,20 +59,6 @@ pub enum InsertError {
         /// Attempts made.
         attempts: usize,
     },
-}
-
-/// Lattice kinds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Lattice {
-    /// Cubes of edge `spacing`.
-    SimpleCubic,
-    /// Hexagonal layers (rows `spacing` apart in x, offset rows √3/2 spacing apart in y),
-    /// stacked ABAB at $\sqrt{2/3}$ spacing in z.
-    HexagonalClosePacked,
-    /// The same hexagonal layers stacked directly above each other (AA) at `spacing`
-    /// in z: a single layer of the paper's Fig. A.3 when z holds one.
-    Hexagonal,
 }
 
 /// Centres of a lattice whose spheres of radius `r` fit in the box `[lo, hi]`

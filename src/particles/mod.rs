@@ -16,7 +16,8 @@
 //! - [`insertion`]: explicit lists, lattices, random non-overlapping packs, input checks;
 //! - [`voronoi`]: local packing fraction (Eq. A.4) through voro++;
 //! - [`config`]: the `[particles]` section of a case file and the DEM time step;
-//! - [`run`]: a particle-only run; [`validation`]: `meniscus validate`.
+//! - [`scene`]: the particles as an effect of the time step (the scene built from the
+//!   case, the DEM step alone or as the coupling's sub-steps).
 //!
 //! The coupling and capillary forces enter as a per-particle external force and torque,
 //! held fixed over the DEM sub-steps of one CFD step (Eq. 50).
@@ -27,8 +28,7 @@ pub mod dem;
 pub mod insertion;
 pub mod material;
 pub mod mesh_wall;
-pub mod run;
-pub mod validation;
+pub mod scene;
 pub mod voronoi;
 pub mod walls;
 

@@ -123,3 +123,48 @@ pub fn edited(case: &str, dir: &Path, name: &str, edit: impl Fn(String) -> Strin
     std::fs::write(&path, edit(text)).unwrap();
     path
 }
+
+/// The coarse settling case, written into `dir` as `case.toml`: a 3 mm sphere of
+/// 3000 kg/m³ released in a 10 x 10 x 20 mm box of a viscous liquid (0.5 Pa s), h = 1 mm,
+/// ten steps of 0.2 ms; `extra_particles` goes into `[particles]`, `coupling` adds the
+/// `[coupling]` section. Its path.
+pub fn settling_case(dir: &std::path::Path, extra_particles: &str, coupling: bool) -> String {
+    let text = format!(
+        r#"
+[mesh]
+file = "{root}/meshes/settling_box.geo"
+parameters = {{ Lx = 0.01, Ly = 0.01, Lz = 0.02, h = 0.001 }}
+[flow]
+density = 1000.0
+viscosity = 0.5
+gravity = [0.0, 0.0, -9.81]
+[time]
+end_time = 0.002
+dt = 2e-4
+[boundary."*"]
+type = "wall"
+{coupling}
+[particles]
+gravity = [0.0, 0.0, -9.81]
+{extra_particles}
+[[particles.material]]
+name = "sphere"
+density = 3000.0
+youngs_modulus = 1e7
+poisson_ratio = 0.3
+[particles.contact]
+restitution = 0.5
+friction = 0.3
+[[particles.insert]]
+kind = "list"
+material = "sphere"
+radius = 0.0015
+positions = [[0.005, 0.005, 0.012]]
+"#,
+        root = root().display(),
+        coupling = if coupling { "[coupling]" } else { "" },
+    );
+    let p = dir.join("case.toml");
+    std::fs::write(&p, text).unwrap();
+    s(&p).to_string()
+}

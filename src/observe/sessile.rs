@@ -11,31 +11,15 @@
 //! layer's mid-height exactly up to the layer's curvature, $r_k = Q_k/(2T)$ in a slab or
 //! $\sqrt{Q_k/\pi}$ in 3D, extrapolated to the wall as $r = \tfrac32 r_0 - \tfrac12 r_1$
 //! (second order; the first layer's own $r_0$ is $\delta/2\cdot\cot\theta$ off). The height
-//! from the column heights of the cut cells ([`super::heights::Heights::apex`]), the
+//! from the column heights of the cut cells ([`crate::interface::heights::Heights::apex`]), the
 //! same exact sums of $\alpha$ as the curvature uses. The wall's normal must be a
 //! coordinate axis and the mesh made of columns there (gmsh's transfinite blocks). A drop
 //! cut by symmetry planes (`fraction`, a quarter: 0.25) is measured as the whole.
 
-use super::curvature::Curvature;
+use crate::case::Sessile;
 use crate::fields::ScalarField;
-use crate::mesh::{Mesh, Vec3};
-
-/// The settings of `[free_surface.sessile]`.
-#[derive(Debug, Clone)]
-pub struct Sessile {
-    /// A point of the wall plane.
-    pub origin: Vec3,
-    /// The coordinate axis of the wall normal.
-    pub axis: usize,
-    /// +1 if the normal into the fluid is $+\mathbf e_{axis}$, else -1.
-    pub sign: f64,
-    /// Reference contact angle [rad].
-    pub angle: f64,
-    /// Largest relative error of height and radius accepted.
-    pub tolerance: f64,
-    /// The part of the drop inside the domain (symmetry planes).
-    pub fraction: f64,
-}
+use crate::interface::curvature::Curvature;
+use crate::mesh::Mesh;
 
 /// The measured shape and its reference.
 #[derive(Debug, Clone, Copy)]
@@ -120,4 +104,75 @@ pub(crate) fn slab_axis(mesh: &Mesh) -> Option<(usize, f64)> {
         }
     }
     None
+}
+
+/// Steps between two sessile-drop measurements (`sessile.csv`).
+const SESSILE_EVERY: usize = 20;
+
+/// Measures the drop at the start, every [`SESSILE_EVERY`] steps and at the end
+/// (`sessile.csv`), and its final shape against the cap.
+pub struct SessileObserver {
+    sessile: Sessile,
+    history: Vec<[f64; 3]>,
+}
+
+impl SessileObserver {
+    /// The observer of `[free_surface.sessile]`, if the case has one.
+    pub fn from_case(case: &crate::case::Case) -> Option<SessileObserver> {
+        let sessile = case.free_surface.as_ref()?.sessile.clone()?;
+        Some(SessileObserver {
+            sessile,
+            history: Vec::new(),
+        })
+    }
+
+    fn measure(&mut self, mesh: Option<&Mesh>, fx: &crate::step::Effects, t: f64) -> Option<Shape> {
+        let (mesh, fs, st) = (mesh?, fx.free_surface.as_ref()?, fx.tension.as_ref()?);
+        let shape = self.sessile.measure(mesh, &fs.alpha, &st.curvature);
+        self.history.push([t, shape.height, shape.radius]);
+        Some(shape)
+    }
+}
+
+impl super::Observer for SessileObserver {
+    fn sample(&mut self, mesh: Option<&Mesh>, fx: &crate::step::Effects, t: f64, step: usize) {
+        if step % SESSILE_EVERY == 0 {
+            self.measure(mesh, fx, t);
+        }
+    }
+
+    fn finish(
+        &mut self,
+        mesh: Option<&Mesh>,
+        fx: &crate::step::Effects,
+        t: f64,
+        out: &std::path::Path,
+        rank: usize,
+        metrics: &mut crate::effect::Metrics,
+    ) -> Result<(), super::ObserveError> {
+        let Some(shape) = self.measure(mesh, fx, t) else {
+            return Ok(());
+        };
+        let se = &self.sessile;
+        if rank == 0 {
+            super::write_csv(
+                &out.join("sessile.csv"),
+                "# sessile drop: cap height H and contact radius r (half-width in a slab) [m]\nt,H,r",
+                &self.history,
+            )?;
+        }
+        let eh = (shape.height - shape.height_exact).abs() / shape.height_exact;
+        let er = (shape.radius - shape.radius_exact).abs() / shape.radius_exact;
+        metrics.insert("sessile_height".to_string(), shape.height);
+        metrics.insert("sessile_radius".to_string(), shape.radius);
+        metrics.insert("sessile_height_exact".to_string(), shape.height_exact);
+        metrics.insert("sessile_radius_exact".to_string(), shape.radius_exact);
+        metrics.insert("sessile_height_error".to_string(), eh);
+        metrics.insert("sessile_radius_error".to_string(), er);
+        metrics.insert(
+            "sessile_pass".to_string(),
+            f64::from(u8::from(eh <= se.tolerance && er <= se.tolerance)),
+        );
+        Ok(())
+    }
 }

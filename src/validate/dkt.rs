@@ -23,9 +23,11 @@ use std::path::Path;
 
 use mpi::topology::SimpleCommunicator;
 
-use super::validation::{cached_run, interpolate, rms_deviation, tracks, Options, Sample};
+use super::coupling::{cached_run, Options};
+use super::dem::{Outcome, Row};
 use crate::case::Case;
-use crate::particles::validation::{plot_lines, Outcome, Row, Series};
+use crate::io::plot::{plot_lines, Series};
+use crate::io::reference::{interpolate, rms_deviation, tracks, Sample};
 
 /// The runs (case files under cases/dkt/, `--only` names).
 pub const DKT_RUNS: [&str; 2] = ["rho1500", "rho1140"];

@@ -16,11 +16,12 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::config::hertz_duration;
-use super::dem::{Constraint, Dem, DemSetup, Domain, NewParticle};
-use super::material::{Material, PairLaw, PairProps};
-use super::walls::{Wall, WallShape};
-use super::Vec3;
+use crate::io::plot::{plot_xy, Series};
+use crate::particles::config::hertz_duration;
+use crate::particles::dem::{Constraint, Dem, DemSetup, Domain, NewParticle};
+use crate::particles::material::{Material, PairLaw, PairProps};
+use crate::particles::walls::{Wall, WallShape};
+use crate::particles::Vec3;
 
 /// One compared quantity.
 #[derive(Debug, Clone, Serialize)]
@@ -545,8 +546,8 @@ fn energy_run(fs: f64, count: usize, steps: u64) -> Result<(f64, f64, f64, usize
         hi: Vec3::repeat(l),
         periodic: [false; 3],
     };
-    let walls = super::walls::box_planes(&domain, 0);
-    let placed = super::insertion::random_pack(
+    let walls = crate::particles::walls::box_planes(&domain, 0);
+    let placed = crate::particles::insertion::random_pack(
         "energy",
         domain.lo,
         domain.hi,
@@ -646,10 +647,22 @@ fn energy(quick: bool) -> Result<Outcome, String> {
     ))
 }
 
+/// The case's DEM scene (the mesh read when walls or the domain come from it).
+fn dem_scene(case: &crate::case::Case) -> Result<crate::particles::config::DemScene, String> {
+    let world = mpi::topology::SimpleCommunicator::self_comm();
+    let raw = match &case.file.mesh {
+        Some(_) => {
+            let msh = crate::setup::mesh_file(case, &world).map_err(|e| e.to_string())?;
+            Some(crate::mesh::gmsh::read_gmsh(&msh).map_err(|e| e.to_string())?)
+        }
+        None => None,
+    };
+    crate::particles::scene::scene(case, raw.as_ref()).map_err(|e| e.to_string())
+}
+
 fn van_der_waals(out: &Path, case_path: &Path, wall: bool) -> Result<Outcome, String> {
     let case = crate::case::Case::load(case_path).map_err(|e| e.to_string())?;
-    let world = mpi::topology::SimpleCommunicator::self_comm();
-    let scene = super::run::scene(&case, &world).map_err(|e| e.to_string())?;
+    let scene = dem_scene(&case)?;
     let vdw = scene
         .setup
         .van_der_waals
@@ -786,13 +799,12 @@ fn van_der_waals(out: &Path, case_path: &Path, wall: bool) -> Result<Outcome, St
 
 fn packing(out: &Path, case_path: &Path, exact: f64) -> Result<Outcome, String> {
     let case = crate::case::Case::load(case_path).map_err(|e| e.to_string())?;
-    let world = mpi::topology::SimpleCommunicator::self_comm();
-    let scene = super::run::scene(&case, &world).map_err(|e| e.to_string())?;
+    let scene = dem_scene(&case)?;
     let d = scene.setup.domain;
     let centres: Vec<Vec3> = scene.particles.iter().map(|p| p.x).collect();
     let radii: Vec<f64> = scene.particles.iter().map(|p| p.radius).collect();
     let t = Instant::now();
-    let pk = super::voronoi::packing_fractions(&centres, &radii, d.lo, d.hi, d.periodic)
+    let pk = crate::particles::voronoi::packing_fractions(&centres, &radii, d.lo, d.hi, d.periodic)
         .map_err(|e| e.to_string())?;
     let wall_s = t.elapsed().as_secs_f64();
     let mut worst: f64 = 0.0;
@@ -809,7 +821,7 @@ fn packing(out: &Path, case_path: &Path, exact: f64) -> Result<Outcome, String> 
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "packing".into());
     let plot = out.join(format!("{stem}.png"));
-    super::voronoi::plot_packing(
+    crate::io::plot::plot_packing(
         &plot,
         &centres,
         &radii,
@@ -855,155 +867,4 @@ fn thin(pts: &[(f64, f64)], n: usize) -> Vec<(f64, f64)> {
         }
     }
     out
-}
-
-/// A named series: points, and whether to draw it as markers only (measurements).
-pub(crate) type Series = (String, Vec<(f64, f64)>, bool);
-
-/// [`plot_xy`] on linear axes without a reference line.
-pub(crate) fn plot_lines(
-    path: &Path,
-    title: &str,
-    xlabel: &str,
-    ylabel: &str,
-    series: &[Series],
-) -> Result<(), String> {
-    plot_xy(path, title, xlabel, ylabel, series, false, false, None)
-}
-
-/// Line/marker plot of named series.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn plot_xy(
-    path: &Path,
-    title: &str,
-    xlabel: &str,
-    ylabel: &str,
-    series: &[Series],
-    logx: bool,
-    logy: bool,
-    hline: Option<f64>,
-) -> Result<(), String> {
-    use plotters::prelude::*;
-    crate::study::register_font()?;
-    let all: Vec<(f64, f64)> = series
-        .iter()
-        .flat_map(|s| s.1.iter().cloned())
-        .filter(|p| {
-            p.0.is_finite() && p.1.is_finite() && (!logx || p.0 > 0.0) && (!logy || p.1 > 0.0)
-        })
-        .chain(hline.map(|h| (f64::NAN, h)))
-        .collect();
-    if all.is_empty() {
-        return Err("nothing to plot".into());
-    }
-    let fold = |f: fn(&(f64, f64)) -> f64| {
-        all.iter()
-            .map(f)
-            .filter(|v| v.is_finite())
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            })
-    };
-    let (x0, x1) = fold(|p| p.0);
-    let (y0, y1) = fold(|p| p.1);
-    let pad = |a: f64, b: f64, log: bool| -> (f64, f64) {
-        if log {
-            (a / 1.5, b * 1.5)
-        } else {
-            let d = (b - a).max(1e-300) * 0.08;
-            (a - d, b + d)
-        }
-    };
-    let (x0, x1) = pad(x0, x1, logx);
-    let (y0, y1) = pad(y0, y1, logy);
-    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let colors = [
-        RED,
-        BLUE,
-        GREEN,
-        MAGENTA,
-        CYAN,
-        BLACK,
-        RGBColor(255, 140, 0),
-        RGBColor(120, 60, 20),
-    ];
-    macro_rules! draw {
-        ($chart:expr) => {{
-            let mut chart = $chart;
-            chart
-                .configure_mesh()
-                .x_desc(xlabel)
-                .y_desc(ylabel)
-                .x_label_formatter(&|v| format!("{v:.2e}"))
-                .y_label_formatter(&|v| format!("{v:.2e}"))
-                .light_line_style(WHITE)
-                .draw()
-                .map_err(|e| e.to_string())?;
-            if let Some(h) = hline {
-                chart
-                    .draw_series(LineSeries::new(vec![(x0, h), (x1, h)], BLACK.mix(0.4)))
-                    .map_err(|e| e.to_string())?
-                    .label("tolerance")
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.4)));
-            }
-            for ((name, pts, markers_only), color) in series.iter().zip(colors.iter().cycle()) {
-                let pts: Vec<(f64, f64)> = pts
-                    .iter()
-                    .cloned()
-                    .filter(|p| (!logx || p.0 > 0.0) && (!logy || p.1 > 0.0))
-                    .collect();
-                let c = *color;
-                if *markers_only {
-                    chart
-                        .draw_series(pts.iter().map(|p| Circle::new(*p, 4, c.filled())))
-                        .map_err(|e| e.to_string())?
-                        .label(name.as_str())
-                        .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
-                } else {
-                    chart
-                        .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
-                        .map_err(|e| e.to_string())?
-                        .label(name.as_str())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
-                    if pts.len() <= 60 {
-                        chart
-                            .draw_series(pts.iter().map(|p| Circle::new(*p, 3, c.filled())))
-                            .map_err(|e| e.to_string())?;
-                    }
-                }
-            }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(|e| e.to_string())?;
-        }};
-    }
-    macro_rules! builder {
-        () => {
-            ChartBuilder::on(&root)
-                .caption(title, ("sans-serif", 22))
-                .margin(15)
-                .x_label_area_size(45)
-                .y_label_area_size(85)
-        };
-    }
-    match (logx, logy) {
-        (true, true) => draw!(builder!()
-            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
-            .map_err(|e| e.to_string())?),
-        (true, false) => draw!(builder!()
-            .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
-            .map_err(|e| e.to_string())?),
-        (false, true) => draw!(builder!()
-            .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
-            .map_err(|e| e.to_string())?),
-        (false, false) => draw!(builder!()
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| e.to_string())?),
-    }
-    root.present().map_err(|e| e.to_string())?;
-    Ok(())
 }

@@ -21,25 +21,9 @@
 //! only at a corner (a one-face halo), so 1 and 2 ranks differ slightly where the contour
 //! crosses such a vertex's triangles.
 
+use crate::case::BubbleReference;
 use crate::fields::ScalarField;
 use crate::mesh::{Mesh, Vec3};
-
-/// The settings of `[free_surface.bubble]`: the reference values and curves.
-#[derive(Debug, Clone, Default)]
-pub struct BubbleReference {
-    /// Largest mean rise velocity [m/s] and its time [s].
-    pub max_velocity: Option<(f64, Option<f64>)>,
-    /// Smallest circularity and its time [s].
-    pub min_circularity: Option<(f64, Option<f64>)>,
-    /// Centroid (along the rise) at the end of the run [m].
-    pub final_centroid: Option<f64>,
-    /// Reference rise velocity against time: (t, U_c).
-    pub velocity_curve: Vec<[f64; 2]>,
-    /// Reference centroid against time: (t, y_c).
-    pub centroid_curve: Vec<[f64; 2]>,
-    /// Largest relative error of the maximum rise velocity accepted (`bubble_pass`).
-    pub tolerance: f64,
-}
 
 /// The α = ½ contour on a slab's face: the faces and the vertex stencils.
 struct Slab {
@@ -80,7 +64,7 @@ impl BubbleProbe {
     /// The probe for a mesh and gravity (non-zero).
     pub fn new(mesh: &Mesh, gravity: Vec3) -> BubbleProbe {
         let rise = -gravity / gravity.norm();
-        let slab = crate::interface::sessile::slab_axis(mesh)
+        let slab = crate::observe::sessile::slab_axis(mesh)
             .map(|(k, thickness)| Slab::new(mesh, k, thickness));
         BubbleProbe { rise, slab }
     }
@@ -325,6 +309,111 @@ pub fn curve_rms(
         n += 1;
     }
     (n > 0).then(|| (sum / n as f64).sqrt())
+}
+
+/// Measures the bubble every step (`bubble.csv`) and its benchmark quantities at the end.
+pub struct BubbleObserver {
+    reference: BubbleReference,
+    probe: Option<BubbleProbe>,
+    history: Vec<(f64, BubbleSample)>,
+}
+
+impl BubbleObserver {
+    /// The observer of `[free_surface.bubble]`, if the case has one.
+    pub fn from_case(case: &crate::case::Case, mesh: Option<&Mesh>) -> Option<BubbleObserver> {
+        let reference = case.free_surface.as_ref()?.bubble.clone()?;
+        let gravity = Vec3::from(case.flow.as_ref()?.gravity);
+        Some(BubbleObserver {
+            reference,
+            probe: mesh.map(|m| BubbleProbe::new(m, gravity)),
+            history: Vec::new(),
+        })
+    }
+}
+
+impl super::Observer for BubbleObserver {
+    fn sample(&mut self, mesh: Option<&Mesh>, fx: &crate::step::Effects, t: f64, _step: usize) {
+        if let (Some(mesh), Some(probe), Some(fs), Some(flow)) =
+            (mesh, &self.probe, &fx.free_surface, &fx.flow)
+        {
+            self.history
+                .push((t, probe.measure(mesh, &fs.alpha, &flow.u.values)));
+        }
+    }
+
+    fn finish(
+        &mut self,
+        _mesh: Option<&Mesh>,
+        _fx: &crate::step::Effects,
+        _t: f64,
+        out: &std::path::Path,
+        rank: usize,
+        metrics: &mut crate::effect::Metrics,
+    ) -> Result<(), super::ObserveError> {
+        bubble_metrics(metrics, &self.history, &self.reference);
+        if rank == 0 {
+            let rows: Vec<[f64; 4]> = self
+                .history
+                .iter()
+                .map(|(t, s)| [*t, s.centroid, s.velocity, s.circularity])
+                .collect();
+            super::write_csv(
+                &out.join("bubble.csv"),
+                "# rising bubble (Hysing et al. 2009): centroid y_c [m] and mean velocity U_c [m/s] along -g, circularity\nt,y_c,U_c,circularity",
+                &rows,
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// The rising bubble's benchmark quantities and, where the case gives references, their
+/// errors: relative for the extreme velocity and circularity and the final centroid,
+/// absolute for the extremes' times, RMS over the reference curves' points (absolute,
+/// in their units).
+fn bubble_metrics(
+    metrics: &mut crate::effect::Metrics,
+    history: &[(f64, BubbleSample)],
+    reference: &BubbleReference,
+) {
+    let s = summarise(history);
+    let mut put = |k: &str, v: f64| {
+        metrics.insert(format!("bubble_{k}"), v);
+    };
+    put("velocity_max", s.max_velocity.0);
+    put("velocity_max_time", s.max_velocity.1);
+    put("centroid_final", s.final_centroid);
+    if s.min_circularity.0.is_finite() {
+        put("circularity_min", s.min_circularity.0);
+        put("circularity_min_time", s.min_circularity.1);
+    }
+    let relative = |ours: f64, theirs: f64| (ours - theirs).abs() / theirs.abs();
+    if let Some((v, tv)) = reference.max_velocity {
+        let err = relative(s.max_velocity.0, v);
+        put("velocity_max_error", err);
+        put("pass", f64::from(u8::from(err <= reference.tolerance)));
+        if let Some(tv) = tv {
+            put("velocity_max_time_error", (s.max_velocity.1 - tv).abs());
+        }
+    }
+    if let (Some((c, tc)), true) = (reference.min_circularity, s.min_circularity.0.is_finite()) {
+        put("circularity_min_error", relative(s.min_circularity.0, c));
+        if let Some(tc) = tc {
+            put(
+                "circularity_min_time_error",
+                (s.min_circularity.1 - tc).abs(),
+            );
+        }
+    }
+    if let Some(y) = reference.final_centroid {
+        put("centroid_final_error", relative(s.final_centroid, y));
+    }
+    if let Some(e) = curve_rms(history, |b| b.velocity, &reference.velocity_curve) {
+        put("velocity_curve_error", e);
+    }
+    if let Some(e) = curve_rms(history, |b| b.centroid, &reference.centroid_curve) {
+        put("centroid_curve_error", e);
+    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,243 @@
+//! `[coupling]`: resolved CFD–DEM of `[flow]` and `[particles]` (paper sections
+//! 3.1–3.3), with `[coupling.lubrication]` and `[coupling.reference]`, and its check:
+//! both effects present, the settings in range, the reference curves readable, the
+//! particles' gravity the flow's and their buoyancy left to the flow.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use super::particles::InsertKind;
+use super::{CaseError, CaseFile, FlowSettings, InvalidFn};
+use crate::mesh::Vec3;
+
+/// `[coupling]`: resolved CFD–DEM (paper sections 3.1–3.3).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CouplingSection {
+    /// DEM sub-steps per CFD step $i_c$ (Eq. 50); default: as many as the DEM step needs.
+    pub interval: Option<u64>,
+    /// How the particles act on the flow: `implicit` (default; forcing inside the flow
+    /// step, second-order surface, Eq. 16 over the forced cells, see
+    /// [`crate::coupling::forcing`]) or `paper` (section 3.2 as printed: the flow step
+    /// ignores the particles, the correction imposes them weighted by the solid fraction,
+    /// force by Eq. 16).
+    #[serde(default)]
+    pub forcing: ForcingKind,
+    /// Virtual-mass coefficient $C_v$ of the added-mass stabilisation
+    /// ([`crate::particles::dem::Dem::set_virtual_mass`]): $m_v = C_v \rho_f V_p$; 0 turns
+    /// it off.
+    #[serde(default = "default_virtual_mass")]
+    pub virtual_mass: f64,
+    /// Retraction $r_d$ of the forced no-slip surface into the particle, in local cell
+    /// sizes ($R_i - r_d V_c^{1/3}$ classifies and reconstructs the forced cells; the
+    /// particle's volume, void fraction and DEM radius stay $R_i$); see
+    /// [`crate::coupling::forcing`]. 0 forces the nominal surface.
+    #[serde(default = "default_retraction")]
+    pub retraction: f64,
+    /// `[coupling.lubrication]`: the lubrication correction below the resolved gap
+    /// ([`crate::particles::contact::lubrication`]); absent: off.
+    pub lubrication: Option<LubricationSection>,
+    /// `[coupling.reference]`: published values the run reports its error against
+    /// (`*_error` metrics, for `meniscus study`).
+    pub reference: Option<CouplingReference>,
+}
+
+/// `[coupling.reference]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CouplingReference {
+    /// Peak settling speed of particle 0 along gravity [m/s]: the run reports
+    /// `peak_settling_velocity_error`, relative.
+    pub peak_settling_velocity: Option<f64>,
+    /// Terminal settling speed of particle 0 along gravity [m/s], compared with its speed
+    /// at the end of the run: `terminal_settling_velocity_error`, relative.
+    pub terminal_settling_velocity: Option<f64>,
+    /// A measured vertical velocity of particle 0 against time (CSV relative to the case
+    /// file: `#` comments, one header line, then t [s], u_z [m/s]): the run reports
+    /// `velocity_curve_error`, the RMS of computed − measured at the measured times
+    /// inside the run over the largest measured |u_z|.
+    pub velocity_curve: Option<PathBuf>,
+    /// A measured gap between particle 0 and the first `[[particles.wall]]` plane, in
+    /// particle diameters, against time (CSV as `velocity_curve`): `gap_curve_error`,
+    /// the RMS deviation in diameters.
+    pub gap_curve: Option<PathBuf>,
+}
+
+/// `[coupling.lubrication]`.
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LubricationSection {
+    /// Cut-off gap $\delta_c$ [m]; default twice the cell size the particles are resolved
+    /// with (the mean $V^{1/3}$ of the cells they cover at the start).
+    pub cutoff: Option<f64>,
+    /// Smallest gap $\delta_{min}$ [m]; default $10^{-3}$ of the smallest radius.
+    pub min_gap: Option<f64>,
+}
+
+fn default_virtual_mass() -> f64 {
+    DEFAULT_VIRTUAL_MASS
+}
+
+/// Default `[coupling] virtual_mass`.
+pub const DEFAULT_VIRTUAL_MASS: f64 = 1.0;
+
+fn default_retraction() -> f64 {
+    DEFAULT_RETRACTION
+}
+
+/// `[coupling] forcing`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ForcingKind {
+    /// Implicit direct forcing in the flow step.
+    #[default]
+    Implicit,
+    /// Paper section 3.2 as printed.
+    Paper,
+}
+
+/// Default `[coupling] retraction` $r_d$ [local cell sizes], chosen on Zick & Homsy's
+/// array (the module doc of [`crate::coupling::forcing`] gives the errors it was chosen
+/// from).
+pub const DEFAULT_RETRACTION: f64 = 0.1;
+
+/// What `[coupling.reference] gap_curve` measures: particle 0's radius (the first
+/// `list` insertion's) and the first `[[particles.wall]]` plane (a point, the unit
+/// normal); `None` when the case has either not.
+pub(crate) fn gap_geometry(file: &CaseFile) -> Option<(f64, Vec3, Vec3)> {
+    let particles = file.particles.as_ref()?;
+    let first = particles
+        .insert
+        .iter()
+        .map(|i| i.get_ref())
+        .find(|i| i.kind == InsertKind::List)?;
+    let r = first.radius?;
+    let plane = particles
+        .wall
+        .iter()
+        .find_map(|w| w.get_ref().plane.as_ref())?;
+    let n = Vec3::from(plane.normal).try_normalize(0.0)?;
+    Some((r, Vec3::from(plane.point), n))
+}
+
+/// `[coupling]` checked against the resolved flow: needs `[flow]` and `[particles]`,
+/// and `[flow]` with `[particles]` needs it.
+pub(super) fn check(
+    parsed: &CaseFile,
+    flow: Option<&FlowSettings>,
+    dir: &Path,
+    invalid: &InvalidFn<'_>,
+) -> Result<(), CaseError> {
+    if parsed.coupling.is_some() && (parsed.particles.is_none() || flow.is_none()) {
+        return Err(invalid(
+            0..0,
+            "coupling",
+            "[coupling] needs both [flow] and [particles]".into(),
+        ));
+    }
+    if let Some(c) = &parsed.coupling {
+        if c.interval == Some(0) {
+            return Err(invalid(0..0, "coupling.interval", "must be >= 1".into()));
+        }
+        if let Some(l) = &c.lubrication {
+            for (key, v) in [("cutoff", l.cutoff), ("min_gap", l.min_gap)] {
+                if let Some(v) = v {
+                    if !(v > 0.0 && v.is_finite()) {
+                        return Err(invalid(
+                            0..0,
+                            &format!("coupling.lubrication.{key}"),
+                            format!("must be a length > 0 (got {v})"),
+                        ));
+                    }
+                }
+            }
+            if let (Some(c), Some(m)) = (l.cutoff, l.min_gap) {
+                if m >= c {
+                    return Err(invalid(
+                        0..0,
+                        "coupling.lubrication.min_gap",
+                        format!("must be below the cutoff {c} (got {m})"),
+                    ));
+                }
+            }
+        }
+        let speeds = c.reference.as_ref().map_or([None, None], |r| {
+            [r.peak_settling_velocity, r.terminal_settling_velocity]
+        });
+        for (u, key) in speeds.into_iter().zip([
+            "coupling.reference.peak_settling_velocity",
+            "coupling.reference.terminal_settling_velocity",
+        ]) {
+            if let Some(u) = u.filter(|u| !(*u > 0.0 && u.is_finite())) {
+                return Err(invalid(0..0, key, format!("must be a speed > 0 (got {u})")));
+            }
+        }
+        let curves = c.reference.as_ref().map_or([None, None], |r| {
+            [r.velocity_curve.as_ref(), r.gap_curve.as_ref()]
+        });
+        for (f, key) in curves.into_iter().zip([
+            "coupling.reference.velocity_curve",
+            "coupling.reference.gap_curve",
+        ]) {
+            let Some(f) = f else { continue };
+            if key.ends_with("gap_curve") && gap_geometry(parsed).is_none() {
+                return Err(invalid(
+                        0..0,
+                        key,
+                        "needs particle 0 from a `list` insertion and a [[particles.wall]] plane to measure the gap from".into(),
+                    ));
+            }
+            let path = dir.join(f);
+            match crate::io::reference::reference_curve(&path) {
+                Ok(c) if !c.is_empty() => {}
+                Ok(_) => {
+                    return Err(invalid(
+                        0..0,
+                        key,
+                        format!("{}: no samples", path.display()),
+                    ))
+                }
+                Err(m) => return Err(invalid(0..0, key, m)),
+            }
+        }
+        if !(c.virtual_mass >= 0.0 && c.virtual_mass.is_finite()) {
+            return Err(invalid(
+                0..0,
+                "coupling.virtual_mass",
+                format!("must be a finite number >= 0 (got {})", c.virtual_mass),
+            ));
+        }
+        if !(0.0..0.5).contains(&c.retraction) {
+            return Err(invalid(
+                0..0,
+                "coupling.retraction",
+                format!("must be >= 0 and < 0.5 cell sizes (got {})", c.retraction),
+            ));
+        }
+    }
+    if let (Some(p), Some(f)) = (&parsed.particles, flow) {
+        if parsed.coupling.is_none() {
+            return Err(invalid(
+                0..0,
+                "coupling",
+                "[flow] with [particles] needs a [coupling] section".into(),
+            ));
+        }
+        if p.fluid_density != 0.0 {
+            return Err(invalid(
+                0..0,
+                "particles.fluid_density",
+                "must be 0 with [coupling]: the flow's pressure gives the buoyancy".into(),
+            ));
+        }
+        if p.gravity != f.gravity {
+            return Err(invalid(
+                0..0,
+                "particles.gravity",
+                format!("{:?} differs from flow.gravity {:?}", p.gravity, f.gravity),
+            ));
+        }
+    }
+    Ok(())
+}
