@@ -8,11 +8,12 @@
 //!                    and landing on the next output time (choose_dt)
 //! [particles]        clear the external load: the effects below add their parts
 //! [prescribed]       the face flux of the prescribed velocity at the middle of the step
-//! [free surface]     alpha moved with the face flux of the last step (phi^n), then the
-//!                    mixture's density, viscosity and mass flux handed to the flow
+//! [free surface]     alpha moved with the face flux of the last step (phi^n)
+//! [coupling]         (two phases) the waterline around each particle: the liquid
+//!                    fraction inside it (the fluid's liquid volume kept, Eqs. 28-32)
+//!                    and the fluid it displaces
+//! [free surface]     the mixture's density, viscosity and mass flux handed to the flow
 //! [surface tension]  curvature and the balanced surface-tension face force
-//! [coupling]         (two phases) the waterline around each particle: the density of
-//!                    the fluid inside it and the fluid it displaces
 //! [coupling]         the particles' rigid motion as the flow's implicit forcing
 //! flow               momentum predictor, pressure correctors (PIMPLE)
 //! [coupling]         correction Poisson (Eq. 42), U = U~ - grad phi_r (43),
@@ -150,6 +151,8 @@ pub struct StepReport {
     pub volume_change: Option<f64>,
     /// DEM steps taken.
     pub dem_steps: u64,
+    /// What setting the liquid inside the particles changed (two phases).
+    pub immersion: Option<crate::coupling::immersion::ImmersionReport>,
 }
 
 /// The last good state: what a step changes, saved before it.
@@ -213,8 +216,16 @@ impl Effects {
     /// forces of the inserted particles. Collective.
     pub fn start(&mut self, mesh: Option<&Mesh>) -> Result<(), SimError> {
         if let (Some(mesh), Some(fs), Some(flow)) =
-            (mesh, self.free_surface.as_ref(), self.flow.as_mut())
+            (mesh, self.free_surface.as_mut(), self.flow.as_mut())
         {
+            let immersed = match (self.coupling.as_mut(), self.particles.as_ref()) {
+                (Some(c), Some(p)) => {
+                    let g = crate::mesh::Vec3::from(flow.settings.gravity);
+                    c.immerse(mesh, g, fs, &p.dem);
+                    true
+                }
+                _ => false,
+            };
             let phi = flow.phi.clone();
             let none = vec![0.0; mesh.n_faces()];
             fs.update_mixture(mesh, flow, &phi, &none);
@@ -223,8 +234,7 @@ impl Effects {
             }
             // Forced cells cannot find the hydrostatic pressure of the first step by
             // themselves (Flow::settle_hydrostatic).
-            if let (Some(c), Some(p)) = (self.coupling.as_mut(), self.particles.as_ref()) {
-                c.immerse(mesh, flow, fs, &p.dem);
+            if immersed {
                 flow.settle_hydrostatic(mesh)?;
             }
         }
@@ -379,6 +389,12 @@ pub fn advance(
                     let _t = timers.scope("interface advection");
                     fs.advect(mesh, &phi, dt)
                 };
+                // [coupling] The waterline around the particles, the liquid inside them.
+                if let (Some(c), Some(p)) = (fx.coupling.as_mut(), fx.particles.as_ref()) {
+                    let _t = timers.scope("immersion");
+                    let g = crate::mesh::Vec3::from(flow.settings.gravity);
+                    report.immersion = c.immerse(mesh, g, fs, &p.dem);
+                }
                 {
                     let _t = timers.scope("interface mixture and curvature");
                     fs.update_mixture(mesh, flow, &phi, &liquid_flux);
@@ -386,11 +402,6 @@ pub fn advance(
                     if let Some(st) = fx.tension.as_mut() {
                         st.update(mesh, fs, flow);
                     }
-                }
-                // [coupling] The fluid the particles displace, and inside them.
-                if let (Some(c), Some(p)) = (fx.coupling.as_mut(), fx.particles.as_ref()) {
-                    let _t = timers.scope("immersion");
-                    c.immerse(mesh, flow, fs, &p.dem);
                 }
                 flow.phi = phi;
             }

@@ -29,7 +29,8 @@ fn archimedes(r: f64, d: f64, rho_l: f64, rho_g: f64) -> f64 {
 }
 
 /// Asserts no NaN in the run's figures, the liquid fraction bounded to 1e-9 and the
-/// liquid volume conserved to 1e-10 per step.
+/// liquid volume conserved to 1e-10 per step (by the transport, and in the fluid by the
+/// liquid set inside the particles).
 fn assert_sound(s: &serde_json::Value, what: &str) {
     let (lo, hi) = (metric(s, "alpha_min"), metric(s, "alpha_max"));
     assert!(
@@ -38,6 +39,8 @@ fn assert_sound(s: &serde_json::Value, what: &str) {
     );
     let dv = metric(s, "volume_change_per_step");
     assert!(dv <= 1e-10, "{what}: volume change per step {dv}");
+    let di = metric(s, "immersion_volume_residual");
+    assert!(di <= 1e-10, "{what}: liquid volume the immersion left {di}");
     for (k, v) in s["metrics"].as_object().unwrap() {
         assert!(
             v.as_f64().is_some_and(f64::is_finite),
@@ -49,8 +52,8 @@ fn assert_sound(s: &serde_json::Value, what: &str) {
 /// Goal: Archimedes for a sphere held across a flat interface that cuts a cell layer
 /// (R = 2 mm, the interface 0.6 mm above the centre, water/air). Mesh: settling box
 /// at 4 and 8 cells per diameter. The fluid force equals the weight of the displaced
-/// fluid within 0.5 % (measured: 2e-7 at both), the fluid stays at rest (largest
-/// velocity measured 1e-14 and 8e-13 m/s, round-off: the balanced forces hold the
+/// fluid within 0.5 % (measured: 1e-13 at both), the fluid stays at rest (largest
+/// velocity measured 2e-14 and 1e-12 m/s, round-off: the balanced forces hold the
 /// discrete hydrostatic state exactly, inside the particle too).
 #[test]
 fn hydrostatic_sphere_at_an_interface_gets_the_buoyancy_of_its_cap() {
@@ -80,9 +83,10 @@ fn viscous(case: &str, d: &std::path::Path, mu: &str, end: &str) -> std::path::P
 
 /// Goal: floating without surface tension. A sphere of 500 kg/m³ released 0.25 R above
 /// its equilibrium comes to rest at the Archimedes depth (half immersed) within 1 % of
-/// its diameter (measured 0.24 %), its heave decaying (the largest excursion from the
-/// end position over the last fifth of the run under 5 % of that over the first: 1.1 %
-/// measured). Mesh: 8 cells per diameter, 0.2 s.
+/// its diameter (measured 0.21 %), its heave decaying (the largest excursion from the
+/// end position over the last fifth of the run under 5 % of that over the first: 0.3 %
+/// measured), the liquid outside it kept within 0.1 % (measured 0.03 %). Mesh: 8 cells
+/// per diameter, 0.2 s.
 #[test]
 fn floating_sphere_comes_to_rest_at_the_archimedes_depth() {
     let d = tmpdir("floating");
@@ -95,19 +99,30 @@ fn floating_sphere_comes_to_rest_at_the_archimedes_depth() {
         metric(&s, "heave_amplitude_last"),
     );
     assert!(last < 0.05 * first, "heave {first} -> {last} m");
+    // The liquid outside the particle (the transport keeps that with the liquid set
+    // inside it to round-off; the sphere's void fraction moving over the cells does not).
+    let v = metric(&s, "fluid_liquid_volume_drift");
+    assert!(v < 1e-3, "liquid outside the particle drifted by {v}");
     assert_sound(&s, "floating");
 }
 
 /// Goal: a light sphere (rho_p / rho_l = 0.5) released under water rises to the surface
 /// and floats at the Archimedes depth within 1 % of its diameter (measured 0.02 %; in
-/// 0.02 Pa s it reaches the surface within 0.05 s). Mesh: 8 cells per diameter, 0.2 s.
+/// 0.02 Pa s it reaches the surface within 0.08 s, then heaves with a period of about
+/// 0.1 s), its heave decaying as in the floating test (measured 0.1 %). Mesh: 8 cells
+/// per diameter, 0.4 s.
 #[test]
 fn light_sphere_rises_to_the_surface_and_floats() {
     let d = tmpdir("rising");
-    let case = viscous(RISING, &d, "2.0e-2", "0.2");
+    let case = viscous(RISING, &d, "2.0e-2", "0.4");
     let s = run_case(&case, "h=0.0005", 1, &d.join("out"));
     let e = metric(&s, "archimedes_depth_error");
     assert!(e < 0.01, "height off Archimedes by {e} diameters");
+    let (first, last) = (
+        metric(&s, "heave_amplitude_first"),
+        metric(&s, "heave_amplitude_last"),
+    );
+    assert!(last < 0.05 * first, "heave {first} -> {last} m");
     assert_sound(&s, "rising");
 }
 
@@ -199,34 +214,37 @@ fn floating_sphere_one_and_two_ranks_agree() {
     assert_eq!(two["ranks"], 2);
 }
 
-/// Particle 0's settling speed at height `z` (interpolated in the run's particles.csv).
-fn speed_at(csv: &std::path::Path, z: f64) -> f64 {
+/// Particle 0's mean settling speed between heights `z1 > z2`: the distance over the
+/// time it took (the crossing times interpolated in the run's particles.csv), so that
+/// the step-to-step wobble of the velocity does not enter.
+fn mean_speed(csv: &std::path::Path, z1: f64, z2: f64) -> f64 {
     let text = std::fs::read_to_string(csv).unwrap();
     let rows: Vec<(f64, f64)> = text
         .lines()
         .skip(1)
         .map(|l| {
             let f: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
-            (f[4], -f[7])
+            (f[0], f[4])
         })
         .collect();
-    let k = rows
-        .windows(2)
-        .position(|w| w[0].0 >= z && w[1].0 <= z)
-        .unwrap_or_else(|| panic!("{}: never at z = {z}", csv.display()));
-    let ((z0, v0), (z1, v1)) = (rows[k], rows[k + 1]);
-    v0 + (v1 - v0) * (z - z0) / (z1 - z0)
+    let at = |z: f64| {
+        let k = rows
+            .windows(2)
+            .position(|w| w[0].1 >= z && w[1].1 < z)
+            .unwrap_or_else(|| panic!("{}: never at z = {z}", csv.display()));
+        let ((t0, z0), (t1, z1)) = (rows[k], rows[k + 1]);
+        t0 + (t1 - t0) * (z0 - z) / (z0 - z1)
+    };
+    (z1 - z2) / (at(z2) - at(z1))
 }
 
 /// Goal: a sphere settling through two stacked liquids (density and viscosity both 2x
-/// apart) reaches in the upper layer the terminal velocity of the upper liquid alone on
-/// the same mesh within 3 % (measured 0.3 %), crosses the interface without a spike in
-/// the continuity error (after the correction at most 10x the single-fluid runs' and
-/// below 1e-10), and below it settles between the two liquids' own speeds. (Without
-/// interfacial tension the upper liquid it drags along stays with it for many
-/// diameters: 6 to 12 diameters below the interface it was still 10-25 % faster than in
-/// the lower liquid alone at 4 cells per diameter, Re 0.4, and 10 % at Re 16; the 3 %
-/// of the upper layer is not reached in the lower one.)
+/// apart) reaches in each layer the terminal velocity of that liquid alone on the same
+/// mesh within 3 % (measured: -0.1 % over z = 17..15 mm in the upper layer, -0.1 % over
+/// 6..4 mm, 3 to 4 diameters below the interface, in the lower one; it enters the lower
+/// liquid 25 % slow, dragging a tail of the upper one, and relaxes over 2 diameters),
+/// and crosses the interface without a spike in the continuity error (after the
+/// correction at most 10x the single-fluid runs' and below 1e-10).
 #[test]
 fn sphere_crossing_two_liquids_keeps_each_layers_terminal_velocity() {
     let d = tmpdir("crossing");
@@ -237,24 +255,14 @@ fn sphere_crossing_two_liquids_keeps_each_layers_terminal_velocity() {
         (out.join("particles.csv"), s)
     });
     let (two, upper, lower) = (&runs[0], &runs[1], &runs[2]);
-    // The upper layer: from 2 diameters below the start to 1.5 above the interface.
-    for z in [0.016, 0.015] {
-        let (a, b) = (speed_at(&two.0, z), speed_at(&upper.0, z));
+    for (layer, single, (z1, z2)) in [
+        ("upper", upper, (0.017, 0.015)),
+        ("lower", lower, (0.006, 0.004)),
+    ] {
+        let (a, b) = (mean_speed(&two.0, z1, z2), mean_speed(&single.0, z1, z2));
         assert!(
             (a - b).abs() < 0.03 * b,
-            "upper layer at z = {z}: {a} against {b}"
-        );
-    }
-    // Below the interface, between the two liquids' own.
-    for z in [0.009, 0.006] {
-        let (u, lo, hi) = (
-            speed_at(&two.0, z),
-            speed_at(&lower.0, z),
-            speed_at(&upper.0, z),
-        );
-        assert!(
-            u > lo && u < hi,
-            "lower layer at z = {z}: {u} outside ({lo}, {hi})"
+            "{layer} layer over z = {z1}..{z2}: {a} against {b} m/s"
         );
     }
     let c = metric(&two.1, "max_continuity_error");

@@ -46,16 +46,17 @@
 //!
 //! **The contact line.** In a free-surface flow, interface cells (`free_fluid`) are left
 //! free as well where the interface crosses them (liquid fraction strictly between
-//! $\epsilon$ and $1-\epsilon$, [`super::CONTACT_LINE_EPSILON`]) and where they hold the
-//! other phase than the particle's surroundings at their height (more than half a cell
-//! off the waterline around the particle, [`super::immersion`]). Forced, they carried
-//! their fluid with the particle: a sphere moving through the interface dragged a
-//! one-cell collar or coat of the other phase along (a sphere of 500 kg/m³ released
-//! 0.25 R above its floating equilibrium, 8 cells per diameter, settled 2.3 % of its
-//! diameter too high, held up by the collar of air dragged below the waterline; a
-//! sphere settling from a light liquid into a heavy one kept a coat of the light one
-//! and settled 10–25 % too fast 12 diameters below the interface). No-slip is relaxed
-//! over one cell at the contact line: the slip a moving contact line needs.
+//! $\epsilon$ and $1-\epsilon$, [`super::CONTACT_LINE_EPSILON`]) within a cell of the
+//! waterline around the particle ([`super::immersion`]), and where they hold the other
+//! phase than the particle's surroundings at their height (more than half a cell off
+//! that waterline). Forced, they carried their fluid with the particle: a sphere moving
+//! through the interface dragged a one-cell collar or coat of the other phase along (a
+//! sphere of 500 kg/m³ released 0.25 R above its floating equilibrium, 8 cells per
+//! diameter, settled 2.3 % of its diameter too high, held up by the collar of air
+//! dragged below the waterline). A trace of the other phase away from the waterline
+//! stays forced: freed, such cells left a sphere that had settled into a heavier liquid
+//! smaller than it is, 18 % too fast until the trace had gone. No-slip is relaxed over
+//! one cell at the contact line: the slip a moving contact line needs.
 //!
 //! The force on the particles is Eq. 16 summed over their forced cells, with the
 //! hydrostatic pressure put back as the exact buoyancy of the represented volume (see

@@ -214,28 +214,31 @@ impl ResolvedCoupling {
         Ok(Some(coupling))
     }
 
-    /// In a two-phase flow: the waterline around each particle and the density of the
-    /// fluid inside it for the coming step ([`immersion`]). Collective.
+    /// In a two-phase flow: the waterline around each particle and the liquid fraction
+    /// inside it, set from the waterline with the fluid's liquid volume kept
+    /// ([`immersion`]); `gravity` is the flow's. Collective.
     pub fn immerse(
         &mut self,
         mesh: &Mesh,
-        flow: &mut Flow,
-        fs: &crate::interface::free_surface::FreeSurface,
+        gravity: Vec3,
+        fs: &mut crate::interface::free_surface::FreeSurface,
         dem: &Dem,
-    ) {
-        let Some(phases) = fs.phases else { return };
+    ) -> Option<immersion::ImmersionReport> {
+        let phases = fs.phases?;
         let (_, im) = self
             .immersion
             .get_or_insert_with(|| (phases, Immersion::default()));
-        im.update(
+        Some(im.update(
             mesh,
             &self.index,
-            flow,
-            &fs.alpha.values,
+            gravity,
+            &mut fs.alpha,
+            &self.vf.eps,
             &phases,
             dem,
             self.h_p,
-        );
+            fs.stats.initial_volume,
+        ))
     }
 
     /// The mass of the fluid each particle displaces, in storage order (a two-phase
@@ -269,8 +272,10 @@ impl ResolvedCoupling {
         };
         let mut b = flow.body_forcing.take().unwrap_or_default();
         let rho = |c: usize| flow.density(c);
-        // Interface cells of particle `i` at the contact line, or holding the other phase
-        // than the surroundings at their height (a collar or coat it would drag along).
+        // Interface cells of particle `i` at the contact line (within a cell of its
+        // waterline), or holding the other phase than the surroundings at their height
+        // (a collar or coat it would drag along). A trace of the other phase away from
+        // the waterline stays forced: freed, it would take the cell out of the particle.
         let up = -crate::mesh::Vec3::from(flow.settings.gravity)
             .try_normalize(0.0)
             .unwrap_or_default();
@@ -278,16 +283,15 @@ impl ResolvedCoupling {
         let free_fluid = |i: usize, c: usize| {
             let Some(a) = alpha else { return false };
             let a = a[c];
-            if a > CONTACT_LINE_EPSILON && a < 1.0 - CONTACT_LINE_EPSILON {
-                return true;
-            }
-            let Some(below) = immersion.and_then(|im| {
-                let h = mesh.cell_volume[c].cbrt();
-                im.liquid_fraction(i, (mesh.cell_centre[c] - p.x[i]).dot(&up), h)
-            }) else {
-                return false;
+            let cut = a > CONTACT_LINE_EPSILON && a < 1.0 - CONTACT_LINE_EPSILON;
+            let h = mesh.cell_volume[c].cbrt();
+            let z = (mesh.cell_centre[c] - p.x[i]).dot(&up);
+            let Some((below, above_waterline)) = immersion
+                .and_then(|im| Some((im.liquid_fraction(i, z, h)?, z - im.waterline.get(i)?.1)))
+            else {
+                return cut;
             };
-            (a - below).abs() > 0.5
+            (cut && above_waterline.abs() <= h) || (a - below).abs() > 0.5
         };
         self.forcing.build(
             &mut b,
@@ -523,6 +527,16 @@ impl Effect for ResolvedCoupling {
             "phi_r_iterations".into(),
             self.stats.phi_r_iterations as f64,
         );
+        if let Some((_, im)) = &self.immersion {
+            // The fluid's liquid volume the liquid set inside the particles changed and
+            // the correction could not put back, largest per step, relative.
+            m.insert("immersion_volume_residual".into(), im.max_residual);
+            // The liquid outside the particles (the transport conserves the liquid
+            // volume with what the particles hold, `volume_drift`).
+            if let Some((v0, v)) = im.fluid_liquid.filter(|v| v.0 > 0.0) {
+                m.insert("fluid_liquid_volume_drift".into(), (v - v0).abs() / v0);
+            }
+        }
     }
 
     fn output(&self, mesh: &Mesh, fields: &mut OutputFields) {

@@ -495,30 +495,6 @@ impl Flow {
         self.mixture.is_some()
     }
 
-    /// Sets the density of some owned cells of a mixture for the coming step (the fluid
-    /// inside resolved particles, [`crate::coupling`]), then their ghosts. Nothing
-    /// without a mixture.
-    pub fn set_cell_densities(&mut self, mesh: &Mesh, cells: &[(usize, f64)]) {
-        let Some(m) = self.mixture.as_mut() else {
-            return;
-        };
-        for &(c, rho) in cells {
-            m.rho[c] = rho;
-        }
-        mesh.exchange(&mut m.rho, 1);
-    }
-
-    /// Sets the viscosity of some local faces of a mixture for the coming step (the
-    /// faces of the fluid inside resolved particles, [`crate::coupling`]).
-    pub fn set_face_viscosities(&mut self, faces: &[(usize, f64)]) {
-        if self.mixture.is_none() {
-            return;
-        }
-        for &(f, mu) in faces {
-            self.mu_f[f] = mu;
-        }
-    }
-
     /// Face viscosities of every local face [Pa s].
     pub fn face_viscosity(&self) -> &[f64] {
         &self.mu_f
