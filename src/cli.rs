@@ -31,6 +31,14 @@ pub enum Command {
         /// Override a gmsh parameter of a .geo mesh, e.g. `--param N=64`.
         #[arg(long = "param", value_name = "KEY=VALUE", value_parser = parse_param)]
         params: Vec<(String, f64)>,
+        /// No per-step output (neither the bar nor the step lines); errors and the final
+        /// summary still print.
+        #[arg(long, conflicts_with = "verbose")]
+        quiet: bool,
+        /// The step lines (one every 2 s and the last) even on a terminal, instead of the
+        /// live bar.
+        #[arg(long)]
+        verbose: bool,
         /// PETSc options, after `--`.
         #[arg(last = true)]
         petsc: Vec<String>,
@@ -101,6 +109,17 @@ pub enum Command {
         #[arg(last = true)]
         petsc: Vec<String>,
     },
+    /// Write the documentation's results tables (docs/) from the committed
+    /// validation.json, study.json and benchmark outputs; `--check` fails instead when a
+    /// committed table differs from what its JSON gives.
+    Report {
+        /// Compare only: exit 1 naming the first table that differs.
+        #[arg(long)]
+        check: bool,
+        /// The source tree (default: the current folder).
+        #[arg(long)]
+        root: Option<PathBuf>,
+    },
 }
 
 impl Command {
@@ -111,6 +130,7 @@ impl Command {
             | Command::Check { petsc, .. }
             | Command::Study { petsc, .. }
             | Command::Validate { petsc, .. } => petsc,
+            Command::Report { .. } => &[],
         }
     }
 }

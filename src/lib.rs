@@ -34,6 +34,7 @@ pub mod observe;
 pub mod particles;
 pub mod poisson;
 pub mod probe;
+pub mod report;
 pub mod setup;
 pub mod simulation;
 pub mod step;

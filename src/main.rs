@@ -27,14 +27,21 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
             out,
             no_fields,
             params,
+            quiet,
+            verbose,
             ..
         } => {
             let case = with_params(Case::load(case)?, params);
+            let progress = match (quiet, verbose) {
+                (true, _) => simulation::Progress::Quiet,
+                (_, true) => simulation::Progress::Verbose,
+                _ => simulation::Progress::Auto,
+            };
             let opts = RunOptions {
                 out: out.clone(),
                 write_fields: if *no_fields { Some(false) } else { None },
                 variant: None,
-                progress: true,
+                progress,
             };
             let s = simulation::run(&case, world, &opts)?;
             let out = out
@@ -106,6 +113,14 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
                 refined: *refined,
             };
             meniscus::validate::run(name, out.as_deref(), &cases, &opts, world)?;
+        }
+        Command::Report { check, root } => {
+            let root = root
+                .clone()
+                .unwrap_or_else(|| std::path::PathBuf::from("."));
+            if rank == 0 {
+                meniscus::report::run(&root, *check)?;
+            }
         }
     }
     Ok(())

@@ -25,6 +25,8 @@ use crate::case::Case;
 use crate::effect::Metrics;
 pub use crate::error::SimError;
 use crate::io::particles::{ParticleFrame, ParticleWriter};
+pub use crate::io::progress::Progress;
+use crate::io::progress::StepLog;
 use crate::io::xdmf::XdmfWriter;
 use crate::io::Summary;
 use crate::linalg;
@@ -48,8 +50,8 @@ pub struct RunOptions {
     /// Solver variant: its name prefixes the PETSc options prefix, its option string
     /// overrides the solver settings (study comparisons).
     pub variant: Option<(String, String)>,
-    /// Print progress (rank 0).
-    pub progress: bool,
+    /// Per-step output on rank 0 (default: none).
+    pub progress: Progress,
 }
 
 /// Steps of a particle-only run between two saves of the last good state: the DEM step
@@ -278,7 +280,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         1
     };
     let loop_start = Instant::now();
-    let mut last_log = Instant::now();
+    let mut progress = StepLog::start(opts.progress, rank, comm.size(), time.end_time);
     let mut limited_by: BTreeMap<&'static str, usize> = BTreeMap::new();
     let failed = loop {
         if t >= time.end_time * (1.0 - 1e-12) {
@@ -308,11 +310,8 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         for o in observers.iter_mut() {
             o.sample(mesh, &fx, t, steps);
         }
-        if opts.progress
-            && (last_log.elapsed().as_secs_f64() > 2.0 || t >= time.end_time * (1.0 - 1e-12))
-        {
+        if progress.step(steps, t, size.dt, size.why) {
             log_step(steps, t, &size, &report, &fx, rank);
-            last_log = Instant::now();
         }
         if t >= next_write * (1.0 - 1e-12) {
             let _t = timers.scope("output");
@@ -323,6 +322,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
         }
     };
     if let Some(e) = failed {
+        drop(progress);
         // Keep the last good state on disk, then report.
         if last_good.valid && last_good.time > out.last {
             fx.restore(mesh, &last_good);
@@ -340,6 +340,7 @@ pub fn run(case: &Case, comm: &SimpleCommunicator, opts: &RunOptions) -> Result<
     if let Some(p) = &fx.particles {
         p.check_finite()?;
     }
+    progress.finish();
     let loop_s = loop_start.elapsed().as_secs_f64();
     out.finish()?;
 
@@ -550,7 +551,7 @@ fn run_steady(
         let _t = timers.scope("setup");
         Poisson::new(&mesh, case, &prefix)?
     };
-    if opts.progress {
+    if opts.progress != Progress::Quiet {
         crate::log0!(
             rank,
             "meniscus: solving {} ({} unknowns)",

@@ -171,7 +171,7 @@ pub fn run(
             out: Some(out.join(format!("level{k}"))),
             write_fields: None,
             variant: None,
-            progress: false,
+            progress: simulation::Progress::Quiet,
         };
         let s = run_or_reuse(c, &opts)?;
         let mut variants = BTreeMap::new();
@@ -180,7 +180,7 @@ pub fn run(
                 out: Some(out.join(format!("level{k}-{vname}"))),
                 write_fields: Some(false),
                 variant: Some((vname.clone(), vopts.clone())),
-                progress: false,
+                progress: simulation::Progress::Quiet,
             };
             let v = run_or_reuse(c, &opts)?;
             variants.insert(vname.clone(), v.metrics);

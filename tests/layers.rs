@@ -43,7 +43,15 @@ const LAYERS: &[(&str, &[&str])] = &[
     ("stages and measurements", &["step", "observe", "error"]),
     (
         "drivers",
-        &["setup", "simulation", "study", "validate", "main", "cli"],
+        &[
+            "setup",
+            "simulation",
+            "study",
+            "validate",
+            "report",
+            "main",
+            "cli",
+        ],
     ),
 ];
 

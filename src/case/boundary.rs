@@ -9,7 +9,7 @@ use super::{CaseError, CaseFile, FlowSettings, InvalidFn, PoissonProblem};
 use crate::expr::Expr;
 
 /// A boundary value: a number or an expression (`"exact"` = the exact solution).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(untagged)]
 pub enum ValueSpec {
     /// A constant.
@@ -19,7 +19,7 @@ pub enum ValueSpec {
 }
 
 /// Boundary condition kinds.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum BoundaryKind {
     /// Dirichlet (`value` required).
@@ -69,19 +69,24 @@ impl BoundaryKind {
 }
 
 /// `[boundary.<patch>]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BoundarySection {
-    /// Condition kind.
+    /// Condition kind: `fixed_value`, `fixed_gradient`, `zero_gradient` with `[poisson]`;
+    /// `wall`, `moving_wall`, `slip`, `inlet`, `outlet` with `[flow]`.
     #[serde(rename = "type")]
     pub kind: BoundaryKind,
-    /// Face value for `fixed_value`.
+    /// Face value for `fixed_value` [units of the Poisson field]: a number, an expression
+    /// of x, y, z, or `"exact"` (the exact solution).
     pub value: Option<ValueSpec>,
-    /// Outward normal gradient for `fixed_gradient`.
+    /// Outward normal gradient for `fixed_gradient` [units of the Poisson field / m].
     pub gradient: Option<ValueSpec>,
-    /// Velocity components for `moving_wall` and `inlet` [m/s].
+    /// Velocity components for `moving_wall` and `inlet` [m/s]: numbers or expressions
+    /// of x, y, z (evaluated once, at t = 0); a moving wall keeps only the part in its
+    /// plane.
     pub velocity: Option<[ValueSpec; 3]>,
-    /// Pressure for `outlet` [Pa].
+    /// Static pressure $p$ for `outlet` [Pa]: a number or an expression of x, y, z
+    /// (default 0).
     pub pressure: Option<ValueSpec>,
     /// Static contact angle [degrees, through the liquid] of a `wall`, `moving_wall` or
     /// `slip` patch of a free-surface case with surface tension (absent: 90°, the

@@ -12,10 +12,11 @@ use super::{CaseError, CaseFile, FlowSettings, InvalidFn};
 use crate::mesh::Vec3;
 
 /// `[coupling]`: resolved CFD–DEM (paper sections 3.1–3.3).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CouplingSection {
-    /// DEM sub-steps per CFD step $i_c$ (Eq. 50); default: as many as the DEM step needs.
+    /// DEM sub-steps per CFD step $i_c$ [-], ≥ 1 (Eq. 50); default: as many as the DEM
+    /// step needs.
     pub interval: Option<u64>,
     /// How the particles act on the flow: `implicit` (default; forcing inside the flow
     /// step, second-order surface, Eq. 16 over the forced cells, see
@@ -24,14 +25,14 @@ pub struct CouplingSection {
     /// force by Eq. 16).
     #[serde(default)]
     pub forcing: ForcingKind,
-    /// Virtual-mass coefficient $C_v$ of the added-mass stabilisation
+    /// Virtual-mass coefficient $C_v$ [-], ≥ 0, of the added-mass stabilisation
     /// ([`crate::particles::dem::Dem::set_virtual_mass`]): $m_v = C_v \rho_f V_p$; 0 turns
     /// it off.
     #[serde(default = "default_virtual_mass")]
     pub virtual_mass: f64,
-    /// Retraction $r_d$ of the forced no-slip surface into the particle, in local cell
-    /// sizes ($R_i - r_d V_c^{1/3}$ classifies and reconstructs the forced cells; the
-    /// particle's volume, void fraction and DEM radius stay $R_i$); see
+    /// Retraction $r_d$ of the forced no-slip surface into the particle [local cell
+    /// sizes], in [0, 0.5) ($R_i - r_d V_c^{1/3}$ classifies and reconstructs the forced
+    /// cells; the particle's volume, void fraction and DEM radius stay $R_i$); see
     /// [`crate::coupling::forcing`]. 0 forces the nominal surface.
     #[serde(default = "default_retraction")]
     pub retraction: f64,
@@ -44,7 +45,7 @@ pub struct CouplingSection {
 }
 
 /// `[coupling.reference]`.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CouplingReference {
     /// Peak settling speed of particle 0 along gravity [m/s]: the run reports
@@ -65,7 +66,7 @@ pub struct CouplingReference {
 }
 
 /// `[coupling.lubrication]`.
-#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LubricationSection {
     /// Cut-off gap $\delta_c$ [m]; default twice the cell size the particles are resolved
@@ -87,7 +88,9 @@ fn default_retraction() -> f64 {
 }
 
 /// `[coupling] forcing`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, serde::Serialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum ForcingKind {
     /// Implicit direct forcing in the flow step.

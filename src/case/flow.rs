@@ -10,7 +10,9 @@ use super::{positive_value, yes, CaseError, CaseFile, InvalidFn, ValueSpec};
 use crate::expr::Expr;
 
 /// Time integration of the flow.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(
+    Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default, serde::Serialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum TimeScheme {
     /// Backward Euler (first order).
@@ -21,50 +23,59 @@ pub enum TimeScheme {
 }
 
 /// `[flow]`: incompressible Navier–Stokes (paper Eqs. 1–2 with constant density).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FlowSection {
-    /// Density $\rho$ [kg/m³], > 0.
+    /// Density $\rho$ [kg/m³], > 0 (with `[free_surface]`: the liquid's).
+    #[schemars(with = "f64")]
     pub density: Spanned<f64>,
-    /// Dynamic viscosity $\mu$ [Pa s], > 0.
+    /// Dynamic viscosity $\mu$ [Pa s], > 0 (with `[free_surface]`: the liquid's).
+    #[schemars(with = "f64")]
     pub viscosity: Spanned<f64>,
-    /// Gravity [m/s²].
+    /// Gravity [m/s²] (default zero).
     #[serde(default)]
     pub gravity: [f64; 3],
-    /// Convection scheme.
+    /// Convection scheme of the momentum equation.
     #[serde(default)]
+    #[schemars(with = "super::reference::ConvectionSchemeSchema")]
     pub convection: crate::discretisation::convection::ConvectionScheme,
     /// Time scheme (default `bdf2`; with a `[free_surface]` only `euler`, its default
     /// there: the explicit interface transport is first order in its coupling).
     pub time_scheme: Option<TimeScheme>,
-    /// PISO pressure correctors per outer iteration (1..=10).
+    /// PISO pressure correctors per outer iteration [-] (1..=10).
     #[serde(default = "default_piso")]
+    #[schemars(with = "i64")]
     pub correctors: Spanned<i64>,
-    /// PIMPLE outer iterations per time step (1..=50).
+    /// PIMPLE outer iterations per time step [-] (1..=50).
     #[serde(default = "default_outer")]
+    #[schemars(with = "i64")]
     pub outer_correctors: Spanned<i64>,
     /// Stop the outer iterations once one changes u by less than this, relative to
-    /// max |u| (0: always run all `outer_correctors`).
+    /// max |u| [-], in [0, 1) (0: always run all `outer_correctors`).
     #[serde(default)]
     pub outer_tolerance: f64,
-    /// A step whose continuity error exceeds this stops the run (diverging or
-    /// unconverged pressure); default 1e-6.
+    /// A step whose continuity error (the summed |net flux| of the cells over the summed
+    /// |face flux|) exceeds this stops the run (diverging or unconverged pressure) [-].
     #[serde(default = "default_max_continuity")]
     pub max_continuity_error: f64,
     /// Relative tolerance of the pressure solves before the last corrector of each outer
-    /// iteration (OpenFOAM's `p` relTol; the last uses `-p_ksp_rtol`, OpenFOAM's `pFinal`).
+    /// iteration [-], in (0, 1) (OpenFOAM's `p` relTol; the last uses `-p_ksp_rtol`,
+    /// OpenFOAM's `pFinal`; absent: every solve uses `-p_ksp_rtol`).
     pub pressure_relative_tolerance: Option<f64>,
-    /// Non-orthogonal corrections of each pressure solve (0..=10).
+    /// Non-orthogonal corrections of each pressure solve [-] (0..=10; larger values are
+    /// taken as 10).
     #[serde(default)]
     pub non_orthogonal_correctors: usize,
     /// Solve the momentum predictor (else start the correctors from the old velocity).
     #[serde(default = "yes")]
     pub momentum_predictor: bool,
-    /// Initial velocity components (numbers or expressions of x, y, z).
+    /// Initial velocity components [m/s], numbers or expressions of x, y, z (default
+    /// zero).
     pub initial_velocity: Option<[ValueSpec; 3]>,
-    /// Initial pressure.
+    /// Initial static pressure $p$ [Pa], a number or an expression of x, y, z (default
+    /// 0).
     pub initial_pressure: Option<ValueSpec>,
-    /// Exact velocity, expressions of x, y, z, t: enables `velocity_l2_error`.
+    /// Exact velocity [m/s], expressions of x, y, z, t: enables `velocity_l2_error`.
     pub exact_velocity: Option<[String; 3]>,
 }
 
@@ -81,15 +92,19 @@ fn default_outer() -> Spanned<i64> {
 }
 
 /// `[time]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TimeSection {
     /// End time [s], > 0.
+    #[schemars(with = "f64")]
     pub end_time: Spanned<f64>,
     /// Time step [s], > 0 (the initial one when `max_courant` is set). Required with
     /// `[flow]`; particle-only cases take theirs from `[particles]`.
+    #[schemars(with = "Option<f64>")]
     pub dt: Option<Spanned<f64>>,
-    /// Adapt dt to keep the Courant number below this (0 < Co ≤ 10).
+    /// Adapt dt to keep the Courant number below this [-] (0 < Co ≤ 10; ≤ 1 with a
+    /// free surface; absent: fixed dt).
+    #[schemars(with = "Option<f64>")]
     pub max_courant: Option<Spanned<f64>>,
     /// Largest step when adapting [s] (default: 10 dt).
     pub max_dt: Option<f64>,

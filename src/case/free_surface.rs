@@ -12,18 +12,19 @@ use crate::expr::Expr;
 use crate::mesh::Vec3;
 
 /// `[free_surface]`: the liquid volume fraction $\alpha$ ([`crate::interface`]).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FreeSurfaceSection {
     /// The initial liquid as a level set of `x`, `y`, `z` [m]: liquid where it is
     /// positive. A signed distance, or any function whose gradient is at most 1 near its
     /// zero (cells are split where it may change sign).
+    #[schemars(with = "String")]
     pub initial: Spanned<String>,
-    /// Interface compression coefficient $c_\alpha$ (0: none; default 1).
+    /// Interface compression coefficient $c_\alpha$ [-], in [0, 4] (0: none).
     #[serde(default = "default_compression")]
     pub compression: f64,
-    /// Times a cut tetrahedron is split when the initial fraction is computed (0 to 8,
-    /// default 4: the linear interpolant on 4096 pieces of each cut tetrahedron).
+    /// Times a cut tetrahedron is split when the initial fraction is computed [-] (0 to
+    /// 8; the default 4: the linear interpolant on 4096 pieces of each cut tetrahedron).
     #[serde(default = "default_initial_depth")]
     pub initial_depth: u32,
     /// Time integration of the transport: `rk2` (default) or `euler`.
@@ -38,19 +39,19 @@ pub struct FreeSurfaceSection {
     /// Surface tension coefficient $\sigma$ [N/m] (absent: no surface tension, and no
     /// curvature is computed).
     pub surface_tension: Option<f64>,
-    /// Passes of the curvature filter (paper Eq. 25's area-weighted average; default 0:
-    /// the height-function curvature needs none on the 2D drops, where 10 passes already
-    /// slow the oscillating drop by 11 %, nor on the 3D water drop at density ratio 1000;
-    /// the 3D sessile drop's contact line takes 10).
+    /// Passes of the curvature filter [-], 0..=50 (paper Eq. 25's area-weighted average;
+    /// default 0: the height-function curvature needs none on the 2D drops, where 10
+    /// passes already slow the oscillating drop by 11 %, nor on the 3D water drop at
+    /// density ratio 1000; the 3D sessile drop's contact line takes 10).
     #[serde(default = "default_curvature_filter")]
     pub curvature_filter: usize,
     /// The curvature estimator: `height_function` (default) or `level_set` (i-CLSVoF's
     /// reinitialised level set; give it a filter).
     #[serde(default)]
     pub curvature: CurvatureMethod,
-    /// The stabilisation factor $C_{\Delta t}$ of the capillary time step (Eq. 49:
-    /// $\Delta t \le C_{\Delta t}\min(\Delta t_\sigma, \Delta t_c)$ with Eqs. 47, 48; default 0.5,
-    /// the middle of the paper's recommended 0.3–0.7).
+    /// The stabilisation factor $C_{\Delta t}$ [-], in (0, 10], of the capillary time step
+    /// (Eq. 49: $\Delta t \le C_{\Delta t}\min(\Delta t_\sigma, \Delta t_c)$ with Eqs. 47,
+    /// 48; default 0.5, the middle of the paper's recommended 0.3–0.7).
     #[serde(default = "default_capillary_factor")]
     pub capillary_dt_factor: f64,
     /// `[free_surface.front]`: track the liquid front along a direction and compare it
@@ -80,22 +81,25 @@ pub struct FreeSurfaceSection {
 /// (parabolic interpolation) and reports $\omega = \pi/\overline{\Delta t_k}$ against
 /// `frequency`, and the ratio of the last kinetic-energy maximum to the first (an
 /// oscillation that decays or keeps its amplitude: at most 1).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OscillationSection {
     /// Reference angular frequency $\omega$ of the shape [rad/s] (e.g. Lamb's).
     pub frequency: f64,
-    /// Largest relative frequency error accepted (`oscillation_pass`).
+    /// Largest relative frequency error accepted [-] (reported as `oscillation_pass`;
+    /// absent: no pass/fail).
     pub tolerance: Option<f64>,
 }
 
 /// `[free_surface.gas]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GasSection {
     /// Density $\rho_g$ [kg/m³], > 0.
+    #[schemars(with = "f64")]
     pub density: Spanned<f64>,
     /// Dynamic viscosity $\mu_g$ [Pa s], > 0.
+    #[schemars(with = "f64")]
     pub viscosity: Spanned<f64>,
 }
 
@@ -103,22 +107,23 @@ pub struct GasSection {
 /// \alpha_P \ge \tfrac12\}$ over the cell centres (OpenFOAM's `fieldExtents` with threshold
 /// 0.5), written to `front.csv`; with a reference, compared in the scales the reference
 /// is published in ($Z = X/L$ against $T = t/t_s$).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FrontSection {
-    /// Direction $\hat{\mathbf e}$ (normalised).
+    /// Direction $\hat{\mathbf e}$ [-], non-zero (normalised).
     pub direction: [f64; 3],
-    /// Origin $\mathbf x_0$ [m].
+    /// Origin $\mathbf x_0$ [m] (default zero).
     #[serde(default)]
     pub origin: [f64; 3],
     /// Length scale $L$ of the reference [m] (default 1).
     pub length_scale: Option<f64>,
     /// Time scale $t_s$ of the reference [s] (default 1).
     pub time_scale: Option<f64>,
-    /// Reference times $T$ (in units of `time_scale`).
+    /// Reference times $T$ [-] (in units of `time_scale`), increasing (default none).
     #[serde(default)]
     pub reference_time: Vec<f64>,
-    /// Reference front positions $Z$ (in units of `length_scale`).
+    /// Reference front positions $Z$ [-] (in units of `length_scale`), one per
+    /// `reference_time` (default none).
     #[serde(default)]
     pub reference_position: Vec<f64>,
     /// Fit one shift $\Delta T$ of the reference's time origin (an experiment's release is
@@ -127,25 +132,26 @@ pub struct FrontSection {
     /// applies to that RMS. Default false.
     #[serde(default)]
     pub fit_time_shift: bool,
-    /// Largest RMS of $Z - Z_{ref}$ the validation accepts (reported as `front_pass`).
+    /// Largest RMS of $Z - Z_{ref}$ the validation accepts [-] (in units of
+    /// `length_scale`; reported as `front_pass`; absent: no pass/fail).
     pub tolerance: Option<f64>,
 }
 
 /// `[free_surface.sessile]`: a sessile drop's equilibrium against the cap of the same
 /// volume meeting the wall at `angle` ([`crate::observe::sessile`]).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SessileSection {
     /// A point of the wall plane [m].
     pub origin: [f64; 3],
-    /// The wall's normal into the fluid: a coordinate axis, e.g. `[0, 1, 0]`.
+    /// The wall's normal into the fluid [-]: a coordinate axis, e.g. `[0, 1, 0]`.
     pub normal: [f64; 3],
     /// The contact angle of the reference cap [degrees].
     pub angle: f64,
-    /// Largest relative error of height and contact radius accepted (default 0.02).
+    /// Largest relative error of height and contact radius accepted [-] (default 0.02).
     pub tolerance: Option<f64>,
-    /// The part of the drop inside the domain when symmetry planes cut it (a quarter:
-    /// 0.25; default 1).
+    /// The part of the drop inside the domain when symmetry planes cut it [-], in (0, 1]
+    /// (a quarter: 0.25; default 1).
     pub fraction: Option<f64>,
 }
 
@@ -153,38 +159,41 @@ pub struct SessileSection {
 /// ([`crate::observe::bubble`]) written to `bubble.csv` every step and, where a
 /// reference is given, compared with it. Needs `flow.gravity` (the rise direction is
 /// $-\mathbf g$).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BubbleSection {
     /// Reference largest mean rise velocity [m/s].
     pub max_velocity: Option<f64>,
     /// Reference time of the largest rise velocity [s].
     pub max_velocity_time: Option<f64>,
-    /// Reference smallest circularity.
+    /// Reference smallest circularity [-].
     pub min_circularity: Option<f64>,
     /// Reference time of the smallest circularity [s].
     pub min_circularity_time: Option<f64>,
     /// Reference centroid along the rise at the end of the run [m].
     pub final_centroid: Option<f64>,
-    /// Reference curve of the rise velocity: `[[t, U_c], ...]`, times increasing.
+    /// Reference curve of the rise velocity [s, m/s]: `[[t, U_c], ...]`, times increasing
+    /// (default none).
     #[serde(default)]
     pub velocity_curve: Vec<[f64; 2]>,
-    /// Reference curve of the centroid: `[[t, y_c], ...]`, times increasing.
+    /// Reference curve of the centroid [s, m]: `[[t, y_c], ...]`, times increasing
+    /// (default none).
     #[serde(default)]
     pub centroid_curve: Vec<[f64; 2]>,
-    /// Largest relative error of the largest rise velocity accepted (`bubble_pass`;
+    /// Largest relative error of the largest rise velocity accepted [-] (`bubble_pass`;
     /// default 0.02).
     pub tolerance: Option<f64>,
 }
 
 /// `[free_surface.kinematic]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct KinematicSection {
     /// Vector potential $\mathbf A(\mathbf x, t)$ [m²/s] of the velocity
     /// $\mathbf u = \nabla\times\mathbf A$, three expressions of `x`, `y`, `z`, `t`: the face
     /// fluxes are the circulations $\oint\mathbf A\cdot d\mathbf l$ around the faces, so their
     /// sum over every cell vanishes to round-off on any mesh.
+    #[schemars(with = "[String; 3]")]
     pub vector_potential: Spanned<[String; 3]>,
 }
 
@@ -259,7 +268,9 @@ pub const DEFAULT_COMPRESSION: f64 = 1.0;
 
 /// Time integration of the transport (`[free_surface] time_scheme`;
 /// [`crate::interface::vof`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum VofTime {
     /// Forward Euler (interFoam's explicit MULES): first order in time.
@@ -273,7 +284,9 @@ pub enum VofTime {
 
 /// How the cut cells' curvature is estimated (`[free_surface] curvature`;
 /// [`crate::interface::curvature`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum CurvatureMethod {
     /// Height functions of $\alpha$ where the mesh has columns, the paraboloid fit where

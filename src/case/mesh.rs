@@ -11,21 +11,25 @@ use toml::Spanned;
 use super::{CaseError, CaseFile, InvalidFn};
 
 /// `[mesh]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MeshSection {
-    /// Mesh file, `.msh` or `.geo`, relative to the case file.
+    /// Mesh file, `.msh` (gmsh 4.1) or `.geo` (meshed with `gmsh -3`), relative to the
+    /// case file.
+    #[schemars(with = "String")]
     pub file: Spanned<String>,
-    /// Numbers passed to gmsh with `-setnumber` when meshing a `.geo` file.
+    /// Numbers passed to gmsh with `-setnumber` when meshing a `.geo` file, by name
+    /// [units the `.geo` file gives them, usually - or m].
     #[serde(default)]
     pub parameters: BTreeMap<String, f64>,
-    /// Periodic patch pairs, e.g. `[["xmin", "xmax"]]`.
+    /// Periodic patch pairs, e.g. `[["xmin", "xmax"]]` (default none).
     #[serde(default)]
     pub periodic: Vec<[String; 2]>,
     /// Local refinement of a hexahedral mesh (`[[mesh.refine]]` tables `min`, `max`,
     /// `level`): the cells overlapping each box split `level` times, face neighbours kept
     /// within one level ([`crate::mesh::refine`]).
     #[serde(default)]
+    #[schemars(with = "Vec<super::reference::RefineBoxSchema>")]
     pub refine: Vec<crate::mesh::refine::RefineBox>,
 }
 

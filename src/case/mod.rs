@@ -27,6 +27,11 @@
 //! `[check]`, `[[compare]]`). [`Case::from_str`] runs the checks in a fixed order (the
 //! first to fail names the error). The case layer imports nothing above the numerics:
 //! the physics take their settings from here.
+//!
+//! Every type a case file deserialises into also derives `schemars::JsonSchema`: its doc
+//! comments (meaning, unit in brackets, default where it is not obvious) and its serde
+//! attributes are the schema [`reference`] renders as the Markdown reference of every key
+//! (`docs/case-reference.md`).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -42,6 +47,7 @@ pub mod mesh;
 pub mod output;
 pub mod particles;
 pub mod poisson;
+pub mod reference;
 
 pub use boundary::{BoundaryKind, BoundarySection, ValueSpec};
 pub use coupling::{
@@ -99,10 +105,10 @@ fn yes() -> bool {
 }
 
 /// The file as written.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CaseFile {
-    /// Free text.
+    /// Free text describing the case (default empty).
     #[serde(default)]
     pub description: String,
     /// The mesh (flow and Poisson cases; optional for particle-only cases).
@@ -115,19 +121,24 @@ pub struct CaseFile {
     pub time: Option<TimeSection>,
     /// Boundary conditions by patch name (`"*"` for all others).
     #[serde(default)]
+    #[schemars(extend("x-key" = "patch"))]
     pub boundary: BTreeMap<String, BoundarySection>,
-    /// PETSc options by field: `[solver.u] ksp_type = "cg"` sets `-u_ksp_type cg`.
+    /// PETSc options by field: `[solver.u] ksp_type = "cg"` sets `-u_ksp_type cg`; `true`
+    /// gives the option without a value (`ksp_monitor = true`). Fields: the Poisson
+    /// `field`, `U` and `p` with `[flow]`, `phi_r` with `[coupling]`.
     #[serde(default)]
+    #[schemars(with = "BTreeMap<String, BTreeMap<String, serde_json::Value>>")]
     pub solver: BTreeMap<String, BTreeMap<String, toml::Value>>,
     /// Output.
     #[serde(default)]
     pub output: OutputSection,
-    /// Resolution ladder.
+    /// Resolution ladder (`meniscus study`).
     pub study: Option<StudySection>,
     /// Regression settings.
     pub check: Option<CheckSection>,
     /// Comparisons with reference curves, reported as metrics.
     #[serde(default)]
+    #[schemars(with = "Vec<reference::CompareSchema>")]
     pub compare: Vec<crate::probe::CompareSection>,
     /// The DEM particles (the effect exists only with this section).
     pub particles: Option<ParticlesSection>,

@@ -11,7 +11,7 @@ use serde::Deserialize;
 use super::{yes, CaseError, CaseFile, FlowSettings, InvalidFn};
 
 /// `[output]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OutputSection {
     /// Write the fields as XDMF/HDF5.
@@ -26,15 +26,17 @@ impl Default for OutputSection {
 }
 
 /// `[study]`: a resolution ladder.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StudySection {
-    /// gmsh parameter varied from level to level (for `.geo` meshes).
+    /// Parameter varied from level to level: a gmsh number of a `.geo` mesh (a
+    /// `[mesh] parameters` name), or `"time.dt"` / `"time.max_dt"` with `[flow]`.
     pub parameter: Option<String>,
-    /// Its values, coarse to fine.
+    /// Its values, coarse to fine [units of the parameter: a gmsh number's, or s for
+    /// `"time.dt"` and `"time.max_dt"`].
     #[serde(default)]
     pub values: Vec<f64>,
-    /// Alternatively, one mesh file per level (relative to the case file).
+    /// Alternatively, one mesh file per level (relative to the case file; default none).
     #[serde(default)]
     pub files: Vec<String>,
     /// Extra solver configurations run on every level beside the default, as PETSc
@@ -44,13 +46,13 @@ pub struct StudySection {
 }
 
 /// `[check]`: what the regression tests run.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CheckSection {
-    /// Rank counts to run at.
+    /// MPI rank counts to run at [-].
     #[serde(default = "default_ranks")]
     pub ranks: Vec<usize>,
-    /// Relative tolerance of metric comparisons.
+    /// Relative tolerance of metric comparisons [-].
     #[serde(default = "default_tol")]
     pub tolerance: f64,
 }

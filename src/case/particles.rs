@@ -65,29 +65,33 @@ fn default_overlap_tolerance() -> f64 {
     1e-6
 }
 /// `[particles]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ParticlesSection {
-    /// Gravity [m/s²].
+    /// Gravity [m/s²] (default zero; with `[coupling]` it must equal `flow.gravity`).
     #[serde(default)]
     pub gravity: [f64; 3],
-    /// Fluid density for buoyancy [kg/m³].
+    /// Fluid density for the buoyancy $-\rho_f V\mathbf g$ of a DEM-only case [kg/m³]
+    /// (default 0: none; 0 with `[coupling]`, where the flow's pressure gives it).
     #[serde(default)]
     pub fluid_density: f64,
-    /// Safety factor $f_s$ of the Rayleigh step (paper: 0.1–0.3).
+    /// Safety factor $f_s$ of the Rayleigh step [-], in (0, 1] (paper: 0.1–0.3).
     #[serde(default = "default_safety")]
     pub rayleigh_safety: f64,
-    /// DEM time step [s] (default: $f_s\Delta t_R$).
+    /// DEM time step [s] (default: $f_s\Delta t_R$, or smaller to resolve
+    /// `impact_velocity`; a warning names both when it exceeds them).
+    #[schemars(with = "Option<f64>")]
     pub dt: Option<Spanned<f64>>,
-    /// Characteristic impact speed whose Hertz contact must be resolved [m/s].
+    /// Characteristic impact speed whose Hertz contact must be resolved [m/s], > 0
+    /// (absent: only the Rayleigh step limits dt).
     pub impact_velocity: Option<f64>,
-    /// Steps per Hertz contact at `impact_velocity`.
+    /// Steps per Hertz contact at `impact_velocity` [-].
     #[serde(default = "default_steps_per_contact")]
     pub steps_per_contact: f64,
-    /// Verlet skin [m] (default 0.1 of the largest radius).
+    /// Verlet skin [m] (default 0: 0.1 of the largest radius).
     #[serde(default)]
     pub skin: f64,
-    /// Largest overlap / radius before the run stops (too large a step; Hertz theory
+    /// Largest overlap / radius before the run stops [-] (too large a step; Hertz theory
     /// itself is meant for overlaps of a few per cent).
     #[serde(default = "default_max_overlap")]
     pub max_overlap: f64,
@@ -95,43 +99,50 @@ pub struct ParticlesSection {
     /// LIGGGHTS' half-step velocity).
     #[serde(default = "yes")]
     pub velocity_prediction: bool,
-    /// Overlap / radius tolerated at insertion.
+    /// Overlap / radius tolerated at insertion [-].
     #[serde(default = "default_overlap_tolerance")]
     pub overlap_tolerance: f64,
-    /// Free translation axes (quasi-2D).
+    /// Free translation axes, e.g. `["x", "y"]` (quasi-2D, paper 4.2.2; absent: all
+    /// three).
+    #[schemars(with = "Option<Vec<String>>")]
     pub motion_axes: Option<Spanned<Vec<String>>>,
-    /// Box.
+    /// The box the particles move in (absent: the mesh's bounds and periodic pairs).
     pub domain: Option<DomainSection>,
-    /// Materials.
+    /// Materials of the particles and walls.
     #[serde(default)]
+    #[schemars(with = "Vec<MaterialSection>")]
     pub material: Vec<Spanned<MaterialSection>>,
-    /// Default pair law.
+    /// Default pair law (absent: every pair of materials needs a `[[particles.pair]]`).
     pub contact: Option<ContactSection>,
     /// Pair laws that differ from the default.
     #[serde(default)]
+    #[schemars(with = "Vec<PairSection>")]
     pub pair: Vec<Spanned<PairSection>>,
-    /// Walls.
+    /// Walls: planes or mesh patches.
     #[serde(default)]
+    #[schemars(with = "Vec<WallSection>")]
     pub wall: Vec<Spanned<WallSection>>,
-    /// Van der Waals attraction.
+    /// Van der Waals attraction (Eqs. A.1–A.3; the effect exists only with this section).
+    #[schemars(with = "Option<VdwSection>")]
     pub van_der_waals: Option<Spanned<VdwSection>>,
-    /// Insertions.
+    /// Insertions of particles, in order.
     #[serde(default)]
+    #[schemars(with = "Vec<InsertSection>")]
     pub insert: Vec<Spanned<InsertSection>>,
-    /// Output.
+    /// Particle output.
     #[serde(default)]
     pub output: ParticleOutputSection,
 }
 
 /// `[particles.domain]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DomainSection {
     /// Lower corner [m].
     pub min: [f64; 3],
     /// Upper corner [m].
     pub max: [f64; 3],
-    /// Periodic axes.
+    /// Periodic axes, e.g. `["x"]` (default none).
     #[serde(default)]
     pub periodic: Vec<String>,
     /// Material of plane walls on the non-periodic faces (none if absent).
@@ -139,17 +150,17 @@ pub struct DomainSection {
 }
 
 /// `[[particles.material]]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSection {
-    /// Name.
+    /// Name, referred to by walls, pairs and insertions.
     pub name: String,
     /// Density [kg/m³] (walls: any positive value).
     #[serde(default = "wall_density")]
     pub density: f64,
     /// Young's modulus [Pa].
     pub youngs_modulus: f64,
-    /// Poisson's ratio.
+    /// Poisson's ratio [-].
     pub poisson_ratio: f64,
 }
 
@@ -158,65 +169,65 @@ fn wall_density() -> f64 {
 }
 
 /// `[particles.contact]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ContactSection {
-    /// Restitution coefficient.
+    /// Restitution coefficient [-].
     pub restitution: f64,
-    /// Friction coefficient.
+    /// Sliding friction coefficient [-].
     #[serde(default)]
     pub friction: f64,
-    /// Rolling friction coefficient.
+    /// Rolling friction coefficient [-].
     #[serde(default)]
     pub rolling_friction: f64,
 }
 
 /// `[[particles.pair]]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PairSection {
     /// The two materials.
     pub materials: [String; 2],
-    /// Restitution coefficient (default: `[particles.contact]`).
+    /// Restitution coefficient [-] (default: `[particles.contact]`'s).
     pub restitution: Option<f64>,
-    /// Friction coefficient.
+    /// Sliding friction coefficient [-] (default: `[particles.contact]`'s).
     pub friction: Option<f64>,
-    /// Rolling friction coefficient.
+    /// Rolling friction coefficient [-] (default: `[particles.contact]`'s).
     pub rolling_friction: Option<f64>,
 }
 
 /// A plane.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PlaneSection {
     /// A point on it [m].
     pub point: [f64; 3],
-    /// Normal towards the particles.
+    /// Normal towards the particles [-] (normalised).
     pub normal: [f64; 3],
 }
 
 /// `[[particles.wall]]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct WallSection {
     /// Name.
     pub name: String,
-    /// Material.
+    /// Material, a `[[particles.material]]` name.
     pub material: String,
-    /// A plane wall.
+    /// A plane wall, e.g. `plane = { point = [0, 0, 0], normal = [0, 0, 1] }`.
     pub plane: Option<PlaneSection>,
-    /// Or mesh patches (the case's `[mesh]`).
+    /// Or mesh patches (the case's `[mesh]`; default none).
     #[serde(default)]
     pub patches: Vec<String>,
 }
 
 /// `[particles.van_der_waals]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VdwSection {
-    /// Hamaker constant [J].
+    /// Hamaker constant [J] (give it or `surface_energy`).
     pub hamaker_constant: Option<f64>,
-    /// Surface energy density γ_s [J/m²] (Eq. A.3).
+    /// Surface energy density γ_s [J/m²] (Eq. A.3; give it or `hamaker_constant`).
     pub surface_energy: Option<f64>,
     /// Cut-off separation h_min [m].
     pub cutoff: f64,
@@ -225,7 +236,7 @@ pub struct VdwSection {
 }
 
 /// Insertion kinds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum InsertKind {
     /// Explicit positions.
@@ -237,12 +248,12 @@ pub enum InsertKind {
 }
 
 /// `[[particles.insert]]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct InsertSection {
-    /// Kind.
+    /// Kind of insertion.
     pub kind: InsertKind,
-    /// Material.
+    /// Material, a `[[particles.material]]` name.
     pub material: String,
     /// Radius [m] (or `radius_range` for random).
     pub radius: Option<f64>,
@@ -254,25 +265,25 @@ pub struct InsertSection {
     /// Velocities (list; default zero) [m/s].
     #[serde(default)]
     pub velocities: Vec<[f64; 3]>,
-    /// Angular velocities (list; default zero) [1/s].
+    /// Angular velocities (list; default zero) [rad/s].
     #[serde(default)]
     pub angular_velocities: Vec<[f64; 3]>,
     /// Keep the given velocities (prescribed motion; forces are only recorded).
     #[serde(default)]
     pub prescribed: bool,
-    /// Lattice kind: simple_cubic, hexagonal (AA layers), hexagonal_close_packed.
+    /// Lattice kind (lattice).
     pub lattice: Option<Lattice>,
-    /// Region (lattice, random) [m] (default: the domain).
+    /// Lower corner of the region (lattice, random) [m] (default: the domain's).
     pub min: Option<[f64; 3]>,
-    /// Region [m].
+    /// Upper corner of the region (lattice, random) [m] (default: the domain's).
     pub max: Option<[f64; 3]>,
     /// Lattice spacing [m] (default: touching, 2 R).
     pub spacing: Option<f64>,
-    /// Number of particles (random).
+    /// Number of particles (random) [-].
     pub count: Option<usize>,
-    /// Or the solid fraction of the region (random, mean radius).
+    /// Or the solid fraction of the region (random, mean radius) [-].
     pub solid_fraction: Option<f64>,
-    /// Seed (random).
+    /// Seed of the random generator (random) [-].
     #[serde(default)]
     pub seed: u64,
     /// Mean velocity [m/s] (lattice, random).
@@ -281,20 +292,20 @@ pub struct InsertSection {
     /// Uniform spread ± per component [m/s] (random).
     #[serde(default)]
     pub velocity_spread: [f64; 3],
-    /// Most attempts (random; default 1000 per particle).
+    /// Most attempts (random) [-] (default 1000 per particle).
     pub max_attempts: Option<usize>,
 }
 
 /// `[particles.output]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ParticleOutputSection {
     /// Write every this much simulated time [s] (default: start and end).
     pub interval: Option<f64>,
-    /// CSV history.
+    /// CSV history of the particles.
     #[serde(default = "yes")]
     pub csv: bool,
-    /// XDMF/HDF5 points.
+    /// XDMF/HDF5 points with the particles' fields.
     #[serde(default = "yes")]
     pub xdmf: bool,
     /// Voronoi packing fraction with each frame (Eq. A.4).
@@ -315,7 +326,7 @@ impl Default for ParticleOutputSection {
 
 /// Lattice kinds (`[[particles.insert]] lattice`; built by
 /// [`crate::particles::insertion`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Lattice {
     /// Cubes of edge `spacing`.

@@ -9,7 +9,9 @@ use super::{CaseError, CaseFile, InvalidFn};
 use crate::expr::Expr;
 
 /// Gradient scheme used by explicit corrections.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(
+    Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default, serde::Serialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum GradientScheme {
     /// Least squares (exact for linear fields on any mesh).
@@ -20,28 +22,35 @@ pub enum GradientScheme {
 }
 
 /// `[poisson]`: steady diffusion $-\nabla\cdot(k\nabla u) = f$.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PoissonSection {
-    /// Name of the unknown (also the PETSc options prefix, `<field>_`).
+    /// Name of the unknown, a plain identifier (also the PETSc options prefix,
+    /// `<field>_`, and the `[solver.<field>]` name).
     #[serde(default = "default_field")]
     pub field: String,
-    /// Diffusivity $k$ [m²/s or field units]; must be > 0.
+    /// Diffusivity $k$ [m²/s, or as the field's units make it]; must be > 0.
+    #[schemars(with = "f64")]
     pub diffusivity: Spanned<f64>,
     /// Source $f$ as an expression of x, y, z; if absent and `exact_solution` is given,
     /// $f = -k\nabla^2 u_{exact}$ is derived symbolically.
+    #[schemars(with = "Option<String>")]
     pub source: Option<Spanned<String>>,
-    /// Exact solution, enabling the error metrics (`l2_error`, `linf_error`).
+    /// Exact solution, an expression of x, y, z, enabling the error metrics (`l2_error`,
+    /// `linf_error`) and `value = "exact"` boundaries.
+    #[schemars(with = "Option<String>")]
     pub exact_solution: Option<Spanned<String>>,
     /// Gradient scheme for the non-orthogonal correction.
     #[serde(default)]
     pub gradient: GradientScheme,
-    /// Most deferred non-orthogonal corrections after the first solve (0..=50).
+    /// Most deferred non-orthogonal corrections after the first solve [-] (0..=50).
     #[serde(default = "default_correctors")]
+    #[schemars(with = "i64")]
     pub non_orthogonal_correctors: Spanned<i64>,
     /// Stop correcting once a corrector changes u by less than this, relative to
-    /// max |u| (0 = always run all correctors).
+    /// max |u| [-], in [0, 1) (0 = always run all correctors).
     #[serde(default = "default_correction_tolerance")]
+    #[schemars(with = "f64")]
     pub non_orthogonal_tolerance: Spanned<f64>,
 }
 

@@ -5,6 +5,7 @@
 
 pub mod particles;
 pub mod plot;
+pub mod progress;
 pub mod reference;
 pub mod xdmf;
 

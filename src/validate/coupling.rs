@@ -182,7 +182,7 @@ fn steady_run(
         out: Some(out.join(format!("N{n}-{forcing:?}{tag}").to_lowercase())),
         write_fields: Some(false),
         variant: None,
-        progress: false,
+        progress: crate::simulation::Progress::Quiet,
     };
     let s = crate::simulation::run(&c, comm, &opts).map_err(|e| format!("N = {n}: {e}"))?;
     let get = |k: &str| {
@@ -481,7 +481,7 @@ pub(crate) fn cached_run(
         out: Some(dir.to_path_buf()),
         write_fields: None,
         variant: None,
-        progress: false,
+        progress: crate::simulation::Progress::Quiet,
     };
     let s = crate::simulation::run(case, comm, &run)
         .map_err(|e| format!("{}: {e}", case.path.display()))?;

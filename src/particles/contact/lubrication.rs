@@ -1,4 +1,4 @@
-//! Lubrication correction for gaps the mesh does not resolve (issue 5; the paper has
+//! Lubrication correction for gaps the mesh does not resolve (the paper has
 //! none and reports its Re = 1.5 settling curve too fast near the wall).
 //!
 //! When two surfaces approach through a viscous liquid, the film between them is
