@@ -732,7 +732,7 @@ impl Flow {
             self.diffusion_checked_dt = f64::INFINITY;
             if d == d_max {
                 let x = mesh.cell_centre[worst];
-                eprintln!(
+                crate::io::progress::eprint(format_args!(
                     "meniscus: warning: step {}: viscous diffusion number dt sum(mu a_f)/(rho V) = \
                      {d_max:.2} in cell {} at ({:.4e}, {:.4e}, {:.4e}); without \
                      flow.momentum_predictor the PISO correctors converge the viscous coupling \
@@ -743,7 +743,7 @@ impl Flow {
                     x[1],
                     x[2],
                     d_max / (1.0 + d_max)
-                );
+                ));
             }
         }
     }

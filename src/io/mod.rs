@@ -14,12 +14,13 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-/// Prints on rank 0 only (`log0!(rank, "...")`).
+/// Prints on rank 0 only (`log0!(rank, "...")`), above the live progress bar if one is
+/// drawn ([`progress::eprint`]).
 #[macro_export]
 macro_rules! log0 {
     ($rank:expr, $($arg:tt)*) => {
         if $rank == 0 {
-            eprintln!($($arg)*);
+            $crate::io::progress::eprint(format_args!($($arg)*));
         }
     };
 }

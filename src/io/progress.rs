@@ -33,6 +33,25 @@ const DONE: &str = "  [{bar:12}] {percent:>3}% {wide_msg} {elapsed_precise} wall
 /// The bar of a run that stopped before its end time.
 const STOPPED: &str = "  [{bar:12}] {percent:>3}% {wide_msg} {elapsed_precise} wall, stopped";
 
+/// The live bar of the run in progress, if one is drawn: [`eprint`] prints above it.
+static LIVE: std::sync::Mutex<Option<ProgressBar>> = std::sync::Mutex::new(None);
+
+/// Prints a line on standard error; while a bar is drawn, above it (the bar hidden for
+/// the moment and redrawn below), so that warnings during a step do not tear it.
+pub fn eprint(args: std::fmt::Arguments) {
+    let live = LIVE.lock().ok().and_then(|l| l.clone());
+    match live {
+        Some(b) => b.suspend(|| eprintln!("{args}")),
+        None => eprintln!("{args}"),
+    }
+}
+
+fn set_live(bar: Option<&ProgressBar>) {
+    if let Ok(mut l) = LIVE.lock() {
+        *l = bar.cloned();
+    }
+}
+
 enum Kind {
     Silent,
     Lines(Instant),
@@ -56,7 +75,9 @@ impl StepLog {
             _ if rank != 0 => Kind::Silent,
             Progress::Quiet => Kind::Silent,
             Progress::Auto if ranks == 1 && std::io::stderr().is_terminal() => {
-                Kind::Bar(bar(end_time))
+                let b = bar(end_time);
+                set_live(Some(&b));
+                Kind::Bar(b)
             }
             Progress::Auto | Progress::Verbose => Kind::Lines(Instant::now()),
         };
@@ -89,6 +110,7 @@ impl StepLog {
     /// wall time taken.
     pub fn finish(self) {
         if let Kind::Bar(b) = &self.kind {
+            set_live(None);
             b.set_style(style(DONE));
             b.finish();
         }
@@ -98,6 +120,7 @@ impl StepLog {
 impl Drop for StepLog {
     fn drop(&mut self) {
         if let Kind::Bar(b) = &self.kind {
+            set_live(None);
             if !b.is_finished() {
                 b.set_style(style(STOPPED));
                 b.abandon();
