@@ -16,11 +16,12 @@ use serde::Deserialize;
 use crate::fields::ScalarField;
 use crate::mesh::{Mesh, Vec3};
 
-/// One `[[compare]]` section.
-#[derive(Debug, Clone, Deserialize)]
+/// A flow field sampled along a line at the end of the run and compared with a column
+/// of a reference CSV (one `[[compare]]` section).
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CompareSection {
-    /// Metric name prefix.
+    /// Metric name prefix: the run reports `<name>_max_error` and `<name>_rms_error`.
     pub name: String,
     /// Reference CSV (relative to the case file); `#` lines are comments.
     pub file: String,
@@ -30,18 +31,19 @@ pub struct CompareSection {
     pub value: String,
     /// Field sampled: `U` or `p`.
     pub field: String,
-    /// Component of a vector field: 0, 1 or 2.
+    /// Component of the field [-]: 0, 1 or 2 for `U`, 0 for `p`.
     #[serde(default)]
     pub component: usize,
-    /// Axis the position runs along: 0 (x), 1 (y) or 2 (z).
+    /// Axis the position runs along [-]: 0 (x), 1 (y) or 2 (z).
     pub along: usize,
-    /// The other coordinates of the line [m].
+    /// The other coordinates of the line [m] (the one along `along` is replaced by the
+    /// position).
     pub at: [f64; 3],
-    /// Reference scale (e.g. the lid speed) dividing the errors.
+    /// Reference scale dividing the errors [units of the field], e.g. the lid speed.
     #[serde(default = "one")]
     pub scale: f64,
-    /// Positions of reference rows left out of the comparison (each with its reason in
-    /// the case file), matched to 1e-9.
+    /// Positions of reference rows left out of the comparison [m] (each with its reason
+    /// in the case file), matched to 1e-9 (default none).
     #[serde(default)]
     pub exclude: Vec<f64>,
 }

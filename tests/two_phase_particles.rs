@@ -72,6 +72,16 @@ fn hydrostatic_sphere_at_an_interface_gets_the_buoyancy_of_its_cap() {
     }
 }
 
+/// Asserts the heave decayed: the largest excursion from the end position over the last
+/// fifth of the run under 5 % of that over the first.
+fn assert_heave_decays(s: &serde_json::Value) {
+    let (first, last) = (
+        metric(s, "heave_amplitude_first"),
+        metric(s, "heave_amplitude_last"),
+    );
+    assert!(last < 0.05 * first, "heave {first} -> {last} m");
+}
+
 /// A more viscous copy of a floating case (viscosity `mu` [Pa s]: the heave decays
 /// within the run), ending at `end` s.
 fn viscous(case: &str, d: &std::path::Path, mu: &str, end: &str) -> std::path::PathBuf {
@@ -94,11 +104,7 @@ fn floating_sphere_comes_to_rest_at_the_archimedes_depth() {
     let s = run_case(&case, "h=0.0005", 1, &d.join("out"));
     let e = metric(&s, "archimedes_depth_error");
     assert!(e < 0.01, "height off Archimedes by {e} diameters");
-    let (first, last) = (
-        metric(&s, "heave_amplitude_first"),
-        metric(&s, "heave_amplitude_last"),
-    );
-    assert!(last < 0.05 * first, "heave {first} -> {last} m");
+    assert_heave_decays(&s);
     // The liquid outside the particle (the transport keeps that with the liquid set
     // inside it to round-off; the sphere's void fraction moving over the cells does not).
     let v = metric(&s, "fluid_liquid_volume_drift");
@@ -118,11 +124,7 @@ fn light_sphere_rises_to_the_surface_and_floats() {
     let s = run_case(&case, "h=0.0005", 1, &d.join("out"));
     let e = metric(&s, "archimedes_depth_error");
     assert!(e < 0.01, "height off Archimedes by {e} diameters");
-    let (first, last) = (
-        metric(&s, "heave_amplitude_first"),
-        metric(&s, "heave_amplitude_last"),
-    );
-    assert!(last < 0.05 * first, "heave {first} -> {last} m");
+    assert_heave_decays(&s);
     assert_sound(&s, "rising");
 }
 

@@ -37,7 +37,6 @@ pub struct FlowSection {
     pub gravity: [f64; 3],
     /// Convection scheme of the momentum equation.
     #[serde(default)]
-    #[schemars(with = "super::reference::ConvectionSchemeSchema")]
     pub convection: crate::discretisation::convection::ConvectionScheme,
     /// Time scheme (default `bdf2`; with a `[free_surface]` only `euler`, its default
     /// there: the explicit interface transport is first order in its coupling).

@@ -29,7 +29,6 @@ pub struct MeshSection {
     /// `level`): the cells overlapping each box split `level` times, face neighbours kept
     /// within one level ([`crate::mesh::refine`]).
     #[serde(default)]
-    #[schemars(with = "Vec<super::reference::RefineBoxSchema>")]
     pub refine: Vec<crate::mesh::refine::RefineBox>,
 }
 

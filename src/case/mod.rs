@@ -138,7 +138,6 @@ pub struct CaseFile {
     pub check: Option<CheckSection>,
     /// Comparisons with reference curves, reported as metrics.
     #[serde(default)]
-    #[schemars(with = "Vec<reference::CompareSchema>")]
     pub compare: Vec<crate::probe::CompareSection>,
     /// The DEM particles (the effect exists only with this section).
     pub particles: Option<ParticlesSection>,

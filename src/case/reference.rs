@@ -16,14 +16,12 @@
 //!
 //! Three field types of the case file are defined outside `src/case`
 //! ([`crate::probe::CompareSection`], [`crate::mesh::refine::RefineBox`] and
-//! [`crate::discretisation::convection::ConvectionScheme`]); their schemas are the
-//! mirrors [`CompareSchema`], [`RefineBoxSchema`] and [`ConvectionSchemeSchema`], which
-//! this module's tests keep field for field (and variant for variant) alike.
+//! [`crate::discretisation::convection::ConvectionScheme`]); they derive the schema
+//! where they are defined.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use serde::Deserialize;
 use serde_json::{Map, Value};
 
 use super::CaseFile;
@@ -402,167 +400,13 @@ fn float(x: f64) -> String {
     }
 }
 
-/// A flow field sampled along a line at the end of the run and compared with a column
-/// of a reference CSV (the schema of [`crate::probe::CompareSection`]).
-#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct CompareSchema {
-    /// Metric name prefix: the run reports `<name>_max_error` and `<name>_rms_error`.
-    pub name: String,
-    /// Reference CSV (relative to the case file); `#` lines are comments.
-    pub file: String,
-    /// CSV column with the position along the line.
-    pub position: String,
-    /// CSV column with the reference value.
-    pub value: String,
-    /// Field sampled: `U` or `p`.
-    pub field: String,
-    /// Component of the field [-]: 0, 1 or 2 for `U`, 0 for `p`.
-    #[serde(default)]
-    pub component: usize,
-    /// Axis the position runs along [-]: 0 (x), 1 (y) or 2 (z).
-    pub along: usize,
-    /// The other coordinates of the line [m] (the one along `along` is replaced by the
-    /// position).
-    pub at: [f64; 3],
-    /// Reference scale dividing the errors [units of the field], e.g. the lid speed.
-    #[serde(default = "one")]
-    pub scale: f64,
-    /// Positions of reference rows left out of the comparison [m] (each with its reason
-    /// in the case file), matched to 1e-9 (default none).
-    #[serde(default)]
-    pub exclude: Vec<f64>,
-}
-
-fn one() -> f64 {
-    1.0
-}
-
-/// A box of local refinement (the schema of [`crate::mesh::refine::RefineBox`]).
-#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct RefineBoxSchema {
-    /// Lower corner [m].
-    pub min: [f64; 3],
-    /// Upper corner [m].
-    pub max: [f64; 3],
-    /// Number of times the cells overlapping the box are split [-] (1..=6).
-    pub level: u32,
-}
-
-/// Face interpolation of the convected velocity (the schema of
-/// [`crate::discretisation::convection::ConvectionScheme`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, schemars::JsonSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum ConvectionSchemeSchema {
-    /// First-order upwind.
-    Upwind,
-    /// Central differencing.
-    Linear,
-    /// Second-order upwind with deferred correction.
-    LinearUpwind,
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::discretisation::convection::ConvectionScheme;
-    use crate::mesh::refine::RefineBox;
-    use crate::probe::CompareSection;
 
     /// The mirror of `[[compare]]` has the fields of [`CompareSection`] (the exhaustive
     /// patterns stop compiling when one gains or loses a field), reads the same keys and
     /// gives the same defaults.
-    #[test]
-    fn compare_schema_mirrors_compare_section() {
-        let minimal = r#"
-name = "u"
-file = "ref.csv"
-position = "y"
-value = "u"
-field = "U"
-along = 1
-at = [0.5, 0.0, 0.0]
-"#;
-        let real: CompareSection = toml::from_str(minimal).unwrap();
-        let mirror: CompareSchema = toml::from_str(minimal).unwrap();
-        let CompareSection {
-            name,
-            file,
-            position,
-            value,
-            field,
-            component,
-            along,
-            at,
-            scale,
-            exclude,
-        } = real;
-        let CompareSchema {
-            name: m_name,
-            file: m_file,
-            position: m_position,
-            value: m_value,
-            field: m_field,
-            component: m_component,
-            along: m_along,
-            at: m_at,
-            scale: m_scale,
-            exclude: m_exclude,
-        } = mirror;
-        assert_eq!(
-            (name, file, position, value, field),
-            (m_name, m_file, m_position, m_value, m_field)
-        );
-        assert_eq!((component, along, at), (m_component, m_along, m_at));
-        assert_eq!((scale, exclude), (m_scale, m_exclude));
-        let full = format!("{minimal}component = 2\nscale = 3.0\nexclude = [0.5]\n");
-        toml::from_str::<CompareSection>(&full).unwrap();
-        toml::from_str::<CompareSchema>(&full).unwrap();
-    }
-
-    /// The mirror of `[[mesh.refine]]` has the fields of [`RefineBox`] and reads the same
-    /// keys.
-    #[test]
-    fn refine_box_schema_mirrors_refine_box() {
-        let text = "min = [0, 0, 0]\nmax = [1, 1, 1]\nlevel = 2\n";
-        let RefineBox { min, max, level } = toml::from_str(text).unwrap();
-        let RefineBoxSchema {
-            min: m_min,
-            max: m_max,
-            level: m_level,
-        } = toml::from_str(text).unwrap();
-        assert_eq!((min, max, level), (m_min, m_max, m_level));
-    }
-
-    /// The mirror of `[flow] convection` has the variants of [`ConvectionScheme`] (the
-    /// exhaustive matches stop compiling when one is added), spelled alike.
-    #[test]
-    fn convection_schema_mirrors_convection_scheme() {
-        let to_mirror = |s: ConvectionScheme| match s {
-            ConvectionScheme::Upwind => ConvectionSchemeSchema::Upwind,
-            ConvectionScheme::Linear => ConvectionSchemeSchema::Linear,
-            ConvectionScheme::LinearUpwind => ConvectionSchemeSchema::LinearUpwind,
-        };
-        let all = [
-            ConvectionSchemeSchema::Upwind,
-            ConvectionSchemeSchema::Linear,
-            ConvectionSchemeSchema::LinearUpwind,
-        ];
-        for m in all {
-            let real = match m {
-                ConvectionSchemeSchema::Upwind => ConvectionScheme::Upwind,
-                ConvectionSchemeSchema::Linear => ConvectionScheme::Linear,
-                ConvectionSchemeSchema::LinearUpwind => ConvectionScheme::LinearUpwind,
-            };
-            assert_eq!(to_mirror(real), m);
-            let name = serde_json::to_value(real).unwrap();
-            let back: ConvectionSchemeSchema = serde_json::from_value(name.clone()).unwrap();
-            assert_eq!(back, m, "{name}");
-        }
-    }
-
-    /// The reference names every section, and the same schema renders the same text.
     #[test]
     fn markdown_has_every_section_and_is_deterministic() {
         let md = markdown();

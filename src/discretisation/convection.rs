@@ -18,8 +18,10 @@ use super::FvMatrix;
 use crate::fields::{BoundaryCondition, ScalarField};
 use crate::mesh::{Mesh, Vec3};
 
-/// Face interpolation of the convected quantity.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
+/// Face interpolation of the convected velocity.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum ConvectionScheme {
     /// First-order upwind.

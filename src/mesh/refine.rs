@@ -19,15 +19,15 @@ use std::collections::{HashMap, HashSet};
 
 use super::raw::{CellKind, RawBoundaryFace, RawCell, RawMesh, Vec3};
 
-/// One refinement region: cells overlapping the box are split until `level` times split.
-#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+/// A box of local refinement: cells overlapping it are split until `level` times split.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RefineBox {
     /// Lower corner [m].
     pub min: [f64; 3],
     /// Upper corner [m].
     pub max: [f64; 3],
-    /// Number of times the cells there are split (1..=6).
+    /// Number of times the cells overlapping the box are split [-] (1..=6).
     pub level: u32,
 }
 
