@@ -10,6 +10,7 @@
 # meniscus p rtol 1e-6 on both correctors, U rtol 1e-5 (cases/cavity3d/case.toml).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source ci/bench/lib.sh
 RANKS=${1:-1}
 N=${2:-64}
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1
@@ -34,7 +35,7 @@ of_gamg=$(metric "of_cavity3d_GAMG_np${RANKS}_loop_cellsteps_per_s")
 [ -n "$of_pcg" ] && [ -n "$of_gamg" ] || { echo "no OpenFOAM figures in $peer_log" >&2; exit 1; }
 grep '^RESULT' "$peer_log" >&2 || true
 grep '^WARN' "$peer_log" >&2 || true
-python3 - <<PY
+python3 - <<PY | metrics
 m, pcg, gamg = $m_rate, $of_pcg, $of_gamg
 print(f"METRIC meniscus_cavity3d_loop_cellsteps_per_s {m:.4g} cell-steps/s (cells $m_cells, ranks $RANKS, p share {float($m_pfrac):.2f}, p its {float($m_pits):.1f})")
 print(f"METRIC icofoam_pcg_loop_cellsteps_per_s {pcg:.4g} cell-steps/s")
@@ -42,3 +43,4 @@ print(f"METRIC icofoam_gamg_loop_cellsteps_per_s {gamg:.4g} cell-steps/s")
 print(f"METRIC ratio_meniscus_over_icofoam_gamg {m/gamg:.3f} - (target >= 1)")
 print(f"METRIC ratio_meniscus_over_icofoam_pcg {m/pcg:.3f} - (target >= 1)")
 PY
+bench_record cavity3d "ranks=$RANKS" "N=$N"

@@ -15,6 +15,7 @@
 #   ci/bench_dambreak.sh [N]     N: cells per column width of the Martin & Moyce runs (16)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source ci/bench/lib.sh
 N=${1:-16}
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1
 PEERS=${PEERS:-../shared/peers}
@@ -40,7 +41,7 @@ s1=$(steps of_dambreak_coarse_np1); s2=$(steps of_dambreak_fine_np1)
 target/release/meniscus run cases/dambreak/martin_moyce.toml --param N="$N" --out "$work/mm" >/dev/null 2>&1
 WORK="$work/ofmm" bash cases/dambreak/openfoam/martin_moyce.sh "$N" > "$work/ofmm.log" 2>&1 || { cat "$work/ofmm.log"; exit 1; }
 
-python3 - "$work" "$of1" "$of2" "$s1" "$s2" <<'PY'
+python3 - "$work" "$of1" "$of2" "$s1" "$s2" <<'PY' | metrics
 import json, sys, tomllib
 work, of1, of2, s1, s2 = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
 for r, of, so, name in ((1, of1, s1, "coarse"), (2, of2, s2, "fine")):
@@ -89,3 +90,4 @@ print(f"METRIC meniscus_vs_interfoam_martin_moyce_front_rms {(sum(v * v for v in
 print(f"METRIC meniscus_martin_moyce_loop_cellsteps_per_s {m['cell_steps_per_s']:.4g} cell-steps/s (steps {int(m['steps'])}, loop {m['loop_s']:.2f} s)")
 print(f"METRIC interfoam_martin_moyce_cellsteps_per_s {of_rate:.4g} cell-steps/s (wall, start-up included)")
 PY
+bench_record dambreak "N=$N"

@@ -11,6 +11,7 @@
 #   PREDICT=0 also times meniscus with LIGGGHTS' half-step damping velocity.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source ci/bench/lib.sh
 NS=${*:-10000 50000}
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1
 PEERS=${PEERS:-../shared/peers}
@@ -40,7 +41,7 @@ for n in $NS; do
   lig=$(awk -v n="liggghts_settle_n${n}_np1_particlesteps_per_s" '$1=="METRIC" && $2==n {v=$3} END{print v}' "$peer_log")
   lig_c=$(awk -v n="liggghts_settle_n${n}_np1" '$1=="RESULT" && $2==n {for(i=1;i<=NF;i++) if($i ~ /^end2=/){split($i,a,"="); print a[2]}}' "$peer_log")
   [ -n "$lig" ] || { echo "no LIGGGHTS figure for N=$n in $peer_log" >&2; exit 1; }
-  python3 - "$out/summary.json" "$lig" "${lig_c:-nan}" "$n" "$extra" <<'PY'
+  python3 - "$out/summary.json" "$lig" "${lig_c:-nan}" "$n" "$extra" <<'PY' | metrics
 import json, sys
 s = json.load(open(sys.argv[1]))["metrics"]
 lig, lig_c, n = float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
@@ -56,3 +57,4 @@ if sys.argv[5]:
 PY
   rm -rf "$out"
 done
+bench_record dem_settle "N=$NS" "PREDICT=${PREDICT:-1}"

@@ -12,6 +12,7 @@
 #   ci/bench_droplet.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source ci/bench/lib.sh
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1
 PEERS=${PEERS:-../shared/peers}
 command -v interFoam >/dev/null || bash "$PEERS/install/install.sh" >/dev/null
@@ -23,7 +24,7 @@ target/release/meniscus run cases/droplet/static3d.toml --no-fields --out "$work
 VARIANTS="1" PEER_WORK="$work/of" bash "$PEERS/of_droplet3d/run.sh" > "$work/of.log" 2>&1 || { cat "$work/of.log"; exit 1; }
 grep '^RESULT' "$work/of.log" >&2 || true
 grep '^WARN' "$work/of.log" >&2 || true
-python3 - "$work" <<'PY'
+python3 - "$work" <<'PY' | metrics
 import json, sys
 work = sys.argv[1]
 s = json.load(open(f"{work}/m/summary.json")); m = s["metrics"]
@@ -41,3 +42,4 @@ print(f"METRIC interfoam_droplet3d_p_range_end {kv['p_range_end']} Pa (max - min
 print(f"METRIC meniscus_droplet3d_loop_cellsteps_per_s {m['cell_steps_per_s']:.4g} cell-steps/s (steps {int(m['steps'])}, loop {m['loop_s']:.1f} s)")
 print(f"METRIC interfoam_droplet3d_loop_cellsteps_per_s {of_rate:.4g} cell-steps/s (steps {kv['steps']}, loop {kv['loop_s']} s)")
 PY
+bench_record droplet3d

@@ -13,6 +13,7 @@
 # (cases/drag/case5.toml, 0.01 s: 50 coupled steps).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source ci/bench/lib.sh
 BASE=${1:-3bb4a3d}
 REPS=${2:-3}
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1
@@ -56,10 +57,11 @@ print(s['cells'] * m['steps'] / m['loop_s'])")
     done
   done
   rm -f "$edited"
-  python3 - <<PY
+  python3 - <<PY | metrics
 o, n = $best_old, $best_new
 print(f"METRIC loop_{'$name'}_before {o:.4g} cell-steps/s")
 print(f"METRIC loop_{'$name'}_after {n:.4g} cell-steps/s")
 print(f"RESULT {'$name'}: one loop / five loops = {n / o:.3f} (best of $REPS each)")
 PY
 done
+bench_record loop "base=$BASE" "reps=$REPS"

@@ -8,6 +8,7 @@
 # Prints METRIC lines and the ratio meniscus / C (target: <= 1.2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source ci/bench/lib.sh
 N=${1:-64}
 REPEATS=${2:-3}
 RANKS=${3:-1}
@@ -42,10 +43,11 @@ for r in $(seq "$REPEATS"); do
 done
 rm -rf "$out"
 cells=$((N * N * N))
-python3 - <<PY
+python3 - <<PY | metrics
 m, c, n = $best_m, $best_c, $cells
 print(f"METRIC poisson_unknowns {n} -")
 print(f"METRIC meniscus_solve_s_per_unknown {m/n:.4e} s  (iterations $its_m, l2_error $err_m)")
 print(f"METRIC petsc_c_solve_s_per_unknown {c/n:.4e} s  (iterations $its_c, l2_error $err_c)")
 print(f"METRIC ratio_meniscus_over_c {m/c:.3f} -  (target <= 1.2; ranks $RANKS, best of $REPEATS)")
 PY
+bench_record poisson "N=$N" "repeats=$REPEATS" "ranks=$RANKS"

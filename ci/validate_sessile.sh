@@ -9,13 +9,14 @@
 #   ci/validate_sessile.sh [N [N3]]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source ci/bench/lib.sh
 N=${1:-16}
 N3=${2:-28}
 cargo build --release --locked -q
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 report() {
-  python3 - "$1" "$2" <<'PY'
+  python3 - "$1" "$2" <<'PY' | metrics
 import json, sys
 s = json.load(open(sys.argv[1])); m = s["metrics"]; name = sys.argv[2]
 print(f"METRIC {name}_height {m['sessile_height']:.5f} - (cap {m['sessile_height_exact']:.5f}; error {100 * m['sessile_height_error']:.2f} %)")
@@ -35,3 +36,4 @@ sed -e "s#\.\./\.\./meshes/#$PWD/meshes/#" cases/droplet/sessile3d.toml > "$work
 target/release/meniscus run "$work/s3d.toml" --param "N=$N3" --no-fields --out "$work/o3d" > "$work/o3d.log" 2>&1 \
   || { tail -5 "$work/o3d.log"; exit 1; }
 report "$work/o3d/summary.json" "sessile3d60_N$N3"
+bench_record sessile "N=$N" "N3=$N3"
