@@ -3,8 +3,8 @@
     record.py NAME SCRIPT METRICS_FILE [ARGUMENT ...]
 
 A METRIC line is `METRIC <name> <value> <unit> [(note)]`. The file holds the script and its
-arguments, the UTC date, the commit (and whether the tree had uncommitted changes), the
-machine (CPU model, cores, memory) and the metrics in the order printed. It is written
+arguments, the UTC date, the commit (and whether the measured code had uncommitted changes: ci/bench/ aside), the
+machine (CPU model, cores, memory, load averages at the end) and the metrics in the order printed. It is written
 whole to a temporary file and renamed, so a failed run leaves the previous result.
 """
 import datetime
@@ -37,7 +37,13 @@ def machine():
                 mem = int(line.split()[1]) / 2**20
     except OSError:
         pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "memory_gib": round(mem, 1)}
+    try:
+        load = [float(x) for x in open("/proc/loadavg").read().split()[:3]]
+    except (OSError, ValueError):
+        load = []
+    # The load averages over 1, 5 and 15 minutes when the run ended: above the run's own
+    # ranks, something else shared the machine.
+    return {"cpu": cpu, "cores": os.cpu_count(), "memory_gib": round(mem, 1), "load_average": load}
 
 
 def parse(path):
@@ -70,7 +76,10 @@ def main():
         "arguments": args,
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%MZ"),
         "commit": git("rev-parse", "--short", "HEAD"),
-        "uncommitted_changes": bool(git("status", "--porcelain", "--untracked-files=no")),
+        # Changes to the measured code: the recorder and its results do not count.
+        "uncommitted_changes": bool(
+            git("status", "--porcelain", "--untracked-files=no", "--", ".", ":!ci/bench")
+        ),
         "machine": machine(),
         "metrics": metrics,
     }
