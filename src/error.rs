@@ -102,6 +102,16 @@ impl From<crate::coupling::CouplingError> for SimError {
     }
 }
 
+impl From<crate::evaporation::EvaporationError> for SimError {
+    fn from(e: crate::evaporation::EvaporationError) -> Self {
+        use crate::evaporation::EvaporationError as E;
+        match e {
+            E::Input(m) => SimError::Input(m),
+            E::Solver { stage, source } => SimError::Solver { stage, source },
+        }
+    }
+}
+
 impl From<crate::interface::InterfaceError> for SimError {
     fn from(e: crate::interface::InterfaceError) -> Self {
         use crate::interface::InterfaceError as E;

@@ -23,6 +23,7 @@ pub mod diagnosis;
 pub mod discretisation;
 pub mod effect;
 pub mod error;
+pub mod evaporation;
 pub mod expr;
 pub mod fields;
 pub mod flow;

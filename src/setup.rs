@@ -205,7 +205,7 @@ pub fn solver_name(prefix: &str) -> String {
 /// PETSc options of the solvers a case builds: momentum `U_` (BiCGStab + block
 /// Jacobi/ILU), pressure `p_` (CG + BoomerAMG, true-residual norm so that the continuity
 /// error is what the tolerance bounds), and with the resolved coupling its correction
-/// `phi_r_`.
+/// `phi_r_`, and with evaporation the liquid's velocity potential `psi_`.
 pub fn configure_solvers(case: &Case) -> Result<(), SimError> {
     if case.flow.is_none() {
         return Ok(());
@@ -255,6 +255,16 @@ pub fn configure_solvers(case: &Case) -> Result<(), SimError> {
         // the run.
         let phi_r_defaults = linalg::poisson_options("phi_r_");
         configure_solver(case, "phi_r", "phi_r_", None, &phi_r_defaults)?;
+    }
+    if case.file.evaporation.is_some() {
+        // The liquid's velocity potential: a constant Laplacian, as the correction's, to
+        // the pressure's tolerance (what it leaves in the liquid's flux unbalances alpha).
+        let mut psi_defaults = vec![
+            opt("-psi_ksp_norm_type", "unpreconditioned"),
+            opt("-psi_ksp_rtol", "1e-12"),
+        ];
+        psi_defaults.extend(linalg::poisson_options("psi_"));
+        configure_solver(case, "psi", "psi_", None, &psi_defaults)?;
     }
     Ok(())
 }

@@ -8,7 +8,11 @@
 //!                    and landing on the next output time (choose_dt)
 //! [particles]        clear the external load: the effects below add their parts
 //! [prescribed]       the face flux of the prescribed velocity at the middle of the step
-//! [free surface]     alpha moved with the face flux of the last step (phi^n)
+//! [evaporation]      (constant flux) the liquid's own flux: phi^n less the expansion
+//!                    of the last step, phi_l = phi^n + grad psi . S with lap psi = -s
+//! [free surface]     alpha moved with the face flux of the last step (phi^n, or phi_l)
+//! [evaporation]      the interface's liquid evaporated (Eqs. 4, 30) and the divergence
+//!                    source s = eps_f mdot (1/rho_g - 1/rho_l) of this step (Eq. 1)
 //! [coupling]         (two phases) the waterline around each particle: the liquid
 //!                    fraction inside it (the fluid's liquid volume kept, Eqs. 28-32)
 //!                    and the fluid it displaces
@@ -16,6 +20,7 @@
 //! [surface tension]  curvature and the balanced surface-tension face force
 //! [coupling]         the particles' rigid motion as the flow's implicit forcing
 //! flow               momentum predictor, pressure correctors (PIMPLE)
+//! [evaporation]      (verification) the gas velocity against the exact law
 //! [coupling]         correction Poisson (Eq. 42), U = U~ - grad phi_r (43),
 //!                    p = p^ + rho phi_r / dt (45); fluid force and torque (Eqs. 16, 18)
 //!                    added to the particles' load
@@ -37,6 +42,7 @@ use crate::coupling::ResolvedCoupling;
 use crate::diagnosis::Violation;
 use crate::effect::{DtLimit, Effect, Metrics, OutputFields, StepInfo};
 use crate::error::SimError;
+use crate::evaporation::Evaporation;
 use crate::flow::{Flow, FlowSnapshot};
 use crate::interface::free_surface::FreeSurface;
 use crate::interface::kinematic::PrescribedFlow;
@@ -132,6 +138,8 @@ pub struct Effects {
     pub free_surface: Option<FreeSurface>,
     /// Surface tension.
     pub tension: Option<SurfaceTension>,
+    /// Evaporation at the interface.
+    pub evaporation: Option<Evaporation>,
     /// The DEM particles.
     pub particles: Option<Particles>,
     /// The resolved coupling of flow and particles.
@@ -193,6 +201,10 @@ impl Effects {
             (Some(m), Some(flow), Some(fs)) => SurfaceTension::from_case(m, case, flow, fs)?,
             _ => None,
         };
+        let evaporation = match (mesh, &flow, &free_surface) {
+            (Some(m), Some(flow), Some(fs)) => Evaporation::from_case(m, case, flow, fs)?,
+            _ => None,
+        };
         let mut particles = Particles::from_case(case, raw, comm, flow.is_some())?;
         let coupling = match (mesh, &flow, particles.as_mut()) {
             (Some(m), Some(flow), Some(p)) => {
@@ -205,6 +217,7 @@ impl Effects {
             prescribed,
             free_surface,
             tension,
+            evaporation,
             particles,
             coupling,
         })
@@ -259,6 +272,9 @@ impl Effects {
         if let Some(e) = &self.tension {
             v.push(e);
         }
+        if let Some(e) = &self.evaporation {
+            v.push(e);
+        }
         if let Some(e) = &self.coupling {
             v.push(e);
         }
@@ -280,6 +296,9 @@ impl Effects {
             v.push(e);
         }
         if let Some(e) = &mut self.tension {
+            v.push(e);
+        }
+        if let Some(e) = &mut self.evaporation {
             v.push(e);
         }
         if let Some(e) = &mut self.coupling {
@@ -385,10 +404,24 @@ pub fn advance(
             } else if let Some(flow) = fx.flow.as_mut() {
                 // The flux is lent out while the mixture is handed over (no copy).
                 let phi = std::mem::take(&mut flow.phi);
+                // [evaporation] The liquid moves without the gas's expansion.
+                let liquid_phi = match fx.evaporation.as_mut() {
+                    Some(e) => {
+                        let _t = timers.scope("evaporation");
+                        e.liquid_flux(mesh, flow, &phi, step)?
+                    }
+                    None => None,
+                };
                 let liquid_flux = {
                     let _t = timers.scope("interface advection");
-                    fs.advect(mesh, &phi, dt)
+                    fs.advect(mesh, liquid_phi.as_deref().unwrap_or(&phi), dt)
                 };
+                // [evaporation] The interface loses its liquid; the step's source.
+                if let Some(e) = fx.evaporation.as_mut() {
+                    let _t = timers.scope("evaporation");
+                    let eps = fx.coupling.as_ref().map(|c| &c.vf.eps[..]);
+                    e.evaporate(mesh, fs, flow, eps, dt);
+                }
                 // [coupling] The waterline around the particles, the liquid inside them.
                 if let (Some(c), Some(p)) = (fx.coupling.as_mut(), fx.particles.as_ref()) {
                     let _t = timers.scope("immersion");
@@ -420,6 +453,10 @@ pub fn advance(
             let r = flow.step(mesh, dt, timers)?;
             report.courant = report.courant.max(r.courant);
             report.flow = Some(r);
+            // [evaporation] (verification) The gas velocity against the exact law.
+            if let (Some(e), Some(fs)) = (fx.evaporation.as_mut(), fx.free_surface.as_ref()) {
+                e.observe(mesh, flow, fs, t + dt);
+            }
             // [coupling] Correction, fluid force and torque onto the particles.
             if let (Some(c), Some(p)) = (fx.coupling.as_mut(), fx.particles.as_mut()) {
                 report.correction = Some(c.correct(mesh, flow, &mut p.dem, dt, step, timers)?);

@@ -35,6 +35,7 @@ const LAYERS: &[(&str, &[&str])] = &[
             "flow",
             "interface",
             "surface_tension",
+            "evaporation",
             "particles",
             "coupling",
             "poisson",

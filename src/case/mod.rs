@@ -23,7 +23,7 @@
 //!
 //! One file per section, each with its schema, defaults and the check that resolves it:
 //! [`mesh`], [`boundary`], [`flow`] (`[flow]` and `[time]`), [`poisson`],
-//! [`free_surface`], [`coupling`], [`particles`] and [`output`] (`[output]`, `[study]`,
+//! [`free_surface`], [`evaporation`], [`coupling`], [`particles`] and [`output`] (`[output]`, `[study]`,
 //! `[check]`, `[[compare]]`). [`Case::from_str`] runs the checks in a fixed order (the
 //! first to fail names the error). The case layer imports nothing above the numerics:
 //! the physics take their settings from here.
@@ -41,6 +41,7 @@ use toml::Spanned;
 
 pub mod boundary;
 pub mod coupling;
+pub mod evaporation;
 pub mod flow;
 pub mod free_surface;
 pub mod mesh;
@@ -54,6 +55,7 @@ pub use coupling::{
     CouplingReference, CouplingSection, ForcingKind, LubricationSection, DEFAULT_RETRACTION,
     DEFAULT_VIRTUAL_MASS,
 };
+pub use evaporation::{EvaporationSection, ExactSection, ExactShape};
 pub use flow::{FlowSection, FlowSettings, TimeLimits, TimeScheme, TimeSection};
 pub use free_surface::{
     BubbleReference, BubbleSection, CurvatureMethod, FreeSurfaceSection, FreeSurfaceSettings,
@@ -125,7 +127,8 @@ pub struct CaseFile {
     pub boundary: BTreeMap<String, BoundarySection>,
     /// PETSc options by field: `[solver.u] ksp_type = "cg"` sets `-u_ksp_type cg`; `true`
     /// gives the option without a value (`ksp_monitor = true`). Fields: the Poisson
-    /// `field`, `U` and `p` with `[flow]`, `phi_r` with `[coupling]`.
+    /// `field`, `U` and `p` with `[flow]`, `phi_r` with `[coupling]`, `psi` (the liquid's
+    /// velocity potential) with `[evaporation]`.
     #[serde(default)]
     #[schemars(with = "BTreeMap<String, BTreeMap<String, serde_json::Value>>")]
     pub solver: BTreeMap<String, BTreeMap<String, toml::Value>>,
@@ -146,6 +149,9 @@ pub struct CaseFile {
     /// The free surface: a liquid volume fraction (the effect exists only with this
     /// section; [`crate::interface`]).
     pub free_surface: Option<FreeSurfaceSection>,
+    /// Evaporation at the free surface (the effect exists only with this section;
+    /// [`crate::evaporation`]).
+    pub evaporation: Option<EvaporationSection>,
 }
 
 /// A validated case, ready to build a simulation from.
@@ -227,6 +233,7 @@ impl Case {
         coupling::check(&parsed, flow.as_ref(), dir, &invalid)?;
         particles::check(&parsed, poisson.as_ref(), &invalid)?;
         let free_surface = free_surface::resolve(&parsed, &invalid)?;
+        evaporation::check(&parsed, &invalid)?;
         match (poisson.is_some(), flow.is_some()) {
             (false, false) if parsed.particles.is_some() || free_surface.is_some() => {}
             (false, false) => {
@@ -252,7 +259,8 @@ impl Case {
         for field in parsed.solver.keys() {
             let known = poisson.as_ref().is_some_and(|p| &p.field == field)
                 || (flow.is_some() && (field == "U" || field == "p"))
-                || (parsed.coupling.is_some() && field == "phi_r");
+                || (parsed.coupling.is_some() && field == "phi_r")
+                || (parsed.evaporation.is_some() && field == "psi");
             if !known {
                 return Err(invalid(
                     0..0,
@@ -292,6 +300,9 @@ impl Case {
         }
         if self.free_surface.is_some() {
             e.push("free_surface");
+        }
+        if self.file.evaporation.is_some() {
+            e.push("evaporation");
         }
         if let Some(p) = &self.file.particles {
             e.push("particles");

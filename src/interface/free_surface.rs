@@ -66,6 +66,8 @@ pub struct FreeSurfaceStats {
     pub max_volume_change: f64,
     /// Largest interface Courant number.
     pub max_courant: f64,
+    /// Liquid volume taken out by sinks (evaporation) [m³].
+    pub removed_volume: f64,
 }
 
 /// The interface: $\alpha$, its transport and the two phases.
@@ -140,6 +142,7 @@ impl FreeSurface {
                 max: f64::NEG_INFINITY,
                 max_volume_change: 0.0,
                 max_courant: 0.0,
+                removed_volume: 0.0,
             },
         }))
     }
@@ -187,6 +190,34 @@ impl FreeSurface {
             })
             .collect();
         flow.set_mixture(mesh, rho, rho_b, mass, mu_f);
+    }
+
+    /// Takes the liquid volume `take[c]` [m³] out of each owned cell's fluid part (a sink:
+    /// evaporation), $\alpha_c \leftarrow \alpha_c - V^{take}_c/(\epsilon_cV_c)$ with `eps` the void
+    /// fraction (`None`: 1); a cell asked for all its liquid is emptied exactly. Returns
+    /// the volume taken from all ranks [m³]. Collective.
+    pub fn take_liquid(&mut self, mesh: &Mesh, take: &[f64], eps: Option<&[f64]>) -> f64 {
+        let mut taken = 0.0;
+        for (c, &v) in take.iter().enumerate().take(mesh.n_owned) {
+            if v <= 0.0 {
+                continue;
+            }
+            let e = eps.map_or(1.0, |e| e[c]);
+            let a = &mut self.alpha.values[c];
+            let has = e * a.max(0.0) * mesh.cell_volume[c];
+            if v >= has {
+                *a = 0.0;
+                taken += has;
+            } else {
+                *a -= v / (e * mesh.cell_volume[c]);
+                taken += v;
+            }
+        }
+        self.alpha.exchange(mesh);
+        self.alpha.update_boundary(mesh);
+        let taken = mesh.sum(taken);
+        self.stats.removed_volume += taken;
+        taken
     }
 
     /// The liquid volume now [m³] (collective).
@@ -265,9 +296,10 @@ impl Effect for FreeSurface {
         m.insert("alpha_max".into(), st.max);
         if let Some(mesh) = mesh {
             let v = self.liquid_volume(mesh);
+            // What sinks took out is not drift.
             m.insert(
                 "volume_drift".into(),
-                (v - st.initial_volume).abs() / st.initial_volume,
+                (v - st.initial_volume + st.removed_volume).abs() / st.initial_volume,
             );
         }
     }

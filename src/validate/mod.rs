@@ -6,12 +6,14 @@
 //!   energy, van der Waals, packing fractions) and the shared table and `validation.json`;
 //! - [`coupling`]: the resolved coupling (Zick & Homsy, the drag cases of paper Tables
 //!   3–4, ten Cate et al. 2002's settling); [`dkt`]: drafting, kissing and tumbling;
-//!   [`body_fitted`]: the body-fitted wall factors of the drag cases' duct.
+//!   [`body_fitted`]: the body-fitted wall factors of the drag cases' duct;
+//! - [`evaporation`]: the constant-flux mode against the exact film and sphere laws.
 
 pub mod body_fitted;
 pub mod coupling;
 pub mod dem;
 pub mod dkt;
+pub mod evaporation;
 
 use std::path::{Path, PathBuf};
 
@@ -20,7 +22,7 @@ use mpi::topology::{Communicator, SimpleCommunicator};
 use crate::error::SimError;
 
 /// The validations `meniscus validate` knows.
-pub const VALIDATIONS: &str = "restitution, contact-duration, oblique-impact, energy, vdw-pp, vdw-pw, packing-sc, packing-hcp, or dem (all); zick-homsy, drag, ten-cate, dkt (resolved coupling)";
+pub const VALIDATIONS: &str = "restitution, contact-duration, oblique-impact, energy, vdw-pp, vdw-pw, packing-sc, packing-hcp, or dem (all); zick-homsy, drag, ten-cate, dkt (resolved coupling); evaporation";
 
 pub use coupling::Options;
 
@@ -52,6 +54,24 @@ pub fn run(
         return Err(SimError::Input(format!(
             "validate {name}: --only applies to drag, ten-cate and dkt"
         )));
+    }
+    if name == "evaporation" {
+        if opts.refined || !opts.params.is_empty() {
+            return Err(SimError::Input(
+                "validate evaporation runs its own ladder: no --refined, no --param".into(),
+            ));
+        }
+        let v =
+            evaporation::run_validation(&dir, cases, opts.quick, comm).map_err(SimError::Input)?;
+        if rank == 0 {
+            println!("{}", dem::table(&v));
+        }
+        if !v.pass {
+            return Err(SimError::Validation(
+                "outside tolerance: evaporation".into(),
+            ));
+        }
+        return Ok(());
     }
     if opts.refined {
         return Err(SimError::Input(format!(

@@ -1,0 +1,224 @@
+//! `meniscus validate evaporation`: the constant-flux mode against the exact laws of
+//! `../shared/reference/evap_constant_flux.csv` (issue 26's first rung):
+//!
+//! - the planar film of `cases/evaporation/film.toml` (the CSV's rows at the paper's
+//!   densities, 10 and 1) run to each tabulated time: the height lost and the evaporated
+//!   mass per area against the table (tolerance 0.5 %), the gas velocity against the
+//!   table's (2 %);
+//! - the sphere of `cases/evaporation/sphere.toml` at 5, 8 and 12 cells per radius
+//!   (`--quick`: 8): the volume lost against $V_0(R/R_0)^3$ (0.5 % from 8 cells per radius
+//!   on), the gas flux out of the band against $u_0A(t)$ (2 %); the face velocities against
+//!   the unbounded law are reported (the box's outlets bend the radial stream by a few per
+//!   cent).
+//!
+//! Every row carries its wall time; `evaporation.png` plots the sphere's error against
+//! the cells per radius.
+
+use std::path::Path;
+use std::time::Instant;
+
+use mpi::topology::SimpleCommunicator;
+
+use super::dem::{finish, Outcome, Row, Validation};
+use crate::case::Case;
+use crate::simulation::{Progress, RunOptions};
+
+/// Runs `case` with mesh parameter `N = n` to `end_time` (if given) into `out/tag`;
+/// its metrics, wall time and cell count.
+fn run(
+    case: &Case,
+    n: u32,
+    end_time: Option<f64>,
+    out: &Path,
+    tag: &str,
+    comm: &SimpleCommunicator,
+) -> Result<(crate::effect::Metrics, f64, usize), String> {
+    let mut params = case.mesh_parameters.clone();
+    params.insert("N".into(), n as f64);
+    let mut c = case.with_mesh(None, params);
+    if let (Some(t), Some(flow)) = (end_time, c.flow.as_mut()) {
+        flow.end_time = t;
+    }
+    let opts = RunOptions {
+        out: Some(out.join(tag)),
+        write_fields: Some(false),
+        variant: None,
+        progress: Progress::Quiet,
+    };
+    let s = crate::simulation::run(&c, comm, &opts).map_err(|e| format!("{tag}: {e}"))?;
+    Ok((s.metrics, s.wall_s, s.cells))
+}
+
+fn get(m: &crate::effect::Metrics, k: &str, what: &str) -> Result<f64, String> {
+    m.get(k)
+        .copied()
+        .ok_or_else(|| format!("{what}: no metric {k}"))
+}
+
+/// The film rows of `evap_constant_flux.csv`: (t, h, u_gas, evaporated mass per area).
+fn film_rows(reference: &Path) -> Result<Vec<(f64, f64, f64, f64)>, String> {
+    let path = reference.join("evap_constant_flux.csv");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut rows = Vec::new();
+    for line in text.lines().filter(|l| !l.starts_with('#')) {
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        if cells.first() != Some(&"example_film_seed_densities") {
+            continue;
+        }
+        let num = |i: usize| -> Result<f64, String> {
+            cells
+                .get(i)
+                .and_then(|c| c.parse().ok())
+                .ok_or_else(|| format!("{}: bad row `{line}`", path.display()))
+        };
+        rows.push((num(3)?, num(4)?, num(5)?, num(6)?));
+    }
+    if rows.is_empty() {
+        return Err(format!(
+            "{}: no example_film_seed_densities rows",
+            path.display()
+        ));
+    }
+    Ok(rows)
+}
+
+/// The validation (rank 0 writes `validation.json` and the plot into `out`).
+pub fn run_validation(
+    out: &Path,
+    cases: &Path,
+    quick: bool,
+    comm: &SimpleCommunicator,
+) -> Result<Validation, String> {
+    use mpi::traits::Communicator;
+    let t0 = Instant::now();
+    let rank = comm.rank();
+    if rank == 0 {
+        std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    }
+    let reference = cases.join("../../shared/reference");
+    let mut rows = Vec::new();
+
+    // The film at the table's times.
+    let film = Case::load(&cases.join("evaporation/film.toml")).map_err(|e| e.to_string())?;
+    let ev = film
+        .file
+        .evaporation
+        .as_ref()
+        .ok_or("film.toml: no [evaporation]")?;
+    let h0 = *ev
+        .exact
+        .as_ref()
+        .ok_or("film.toml: no [evaporation.exact]")?
+        .size
+        .get_ref();
+    for (t, h_ref, u_ref, m_ref) in film_rows(&reference)? {
+        if t <= 0.0 {
+            continue;
+        }
+        let (m, wall, _) = run(&film, 20, Some(t), out, &format!("film-t{t}"), comm)?;
+        let v0 = get(&m, "liquid_volume", "film")?;
+        let v = get(&m, "final_liquid_volume", "film")?;
+        let area = v0 / h0;
+        rows.push(Row::relative(
+            format!("film: height lost by t = {t}"),
+            (v0 - v) / area,
+            h0 - h_ref,
+            0.005,
+            wall,
+        ));
+        rows.push(Row::relative(
+            format!("film: evaporated mass per area by t = {t}"),
+            get(&m, "evaporated_mass", "film")? / area,
+            m_ref,
+            0.005,
+            0.0,
+        ));
+        let u0 = film_gas_speed(&film)?;
+        let err = get(&m, "gas_velocity_error", "film")?;
+        // The face velocities' largest deviation, as a speed against the table's.
+        rows.push(Row::relative(
+            format!("film: gas velocity (largest deviation) at t = {t}"),
+            u_ref + err * u0,
+            u_ref,
+            0.02,
+            0.0,
+        ));
+    }
+
+    // The sphere's ladder.
+    let sphere = Case::load(&cases.join("evaporation/sphere.toml")).map_err(|e| e.to_string())?;
+    let ladder: &[u32] = if quick { &[20] } else { &[12, 20, 30] };
+    let mut series = Vec::new();
+    for &n in ladder {
+        let (m, wall, cells) = run(&sphere, n, None, out, &format!("sphere-N{n}"), comm)?;
+        let per_r = 0.4 * n as f64;
+        let tol = if per_r >= 7.9 { 0.005 } else { f64::INFINITY };
+        let row = Row::relative(
+            format!("sphere: volume lost, {per_r:.0} cells/R ({cells} cells)"),
+            get(&m, "evaporated_volume", "sphere")?,
+            get(&m, "evaporated_volume_exact", "sphere")?,
+            tol,
+            wall,
+        );
+        series.push((per_r, row.error.max(1e-9)));
+        rows.push(row);
+        rows.push(Row::relative(
+            format!("sphere: gas flux out of the band, {per_r:.0} cells/R"),
+            get(&m, "gas_flux", "sphere")?,
+            get(&m, "gas_flux_exact", "sphere")?,
+            0.02,
+            0.0,
+        ));
+        let u = get(&m, "gas_velocity_error", "sphere")?;
+        // Relative to the interface speed u_0: reported, not judged.
+        rows.push(Row {
+            label: format!("sphere: face velocity vs unbounded law / u_0, {per_r:.0} cells/R"),
+            value: u,
+            reference: 0.0,
+            error: u,
+            tolerance: f64::INFINITY,
+            wall_s: 0.0,
+        });
+    }
+    let plot = if rank == 0 {
+        let path = out.join("evaporation.png");
+        crate::io::plot::plot_xy(
+            &path,
+            "constant-flux sphere: volume lost against R(t) = R0 - mdot'' t / rho_l",
+            "cells per radius",
+            "relative error of the volume lost",
+            &[("meniscus".into(), series, false)],
+            true,
+            true,
+            Some(0.005),
+        )?;
+        Some(path)
+    } else {
+        None
+    };
+    let description = "constant-flux evaporation against evap_constant_flux.csv: a planar \
+                       film (rho_l 10, rho_g 1, mdot'' 0.05) at the table's times, a sphere \
+                       (R0 0.4, octant) on a ladder"
+        .to_string();
+    finish(
+        "evaporation",
+        t0,
+        (description, rows, plot) as Outcome,
+        (rank == 0).then_some(out),
+    )
+}
+
+/// $u_0 = \dot m''(1/\rho_g - 1/\rho_l)$ of the film case.
+fn film_gas_speed(case: &Case) -> Result<f64, String> {
+    let ev = case.file.evaporation.as_ref().ok_or("no [evaporation]")?;
+    let rho_l = case.flow.as_ref().ok_or("no [flow]")?.density;
+    let rho_g = *case
+        .file
+        .free_surface
+        .as_ref()
+        .and_then(|f| f.gas.as_ref())
+        .ok_or("no [free_surface.gas]")?
+        .density
+        .get_ref();
+    Ok(*ev.mass_flux.get_ref() * (1.0 / rho_g - 1.0 / rho_l))
+}
