@@ -266,6 +266,9 @@ impl Evaporation {
             .iter()
             .fold(0.0_f64, |m, s| m.max(s.abs()));
         if mesh.max(any) == 0.0 {
+            if let Some(r) = self.last.as_mut() {
+                r.psi_iterations = 0;
+            }
             return Ok(None);
         }
         let pot = &mut self.potential;
@@ -619,7 +622,7 @@ impl Effect for Evaporation {
         })
     }
 
-    fn metrics(&self, mesh: Option<&Mesh>, t: f64, m: &mut Metrics) {
+    fn metrics(&self, _mesh: Option<&Mesh>, t: f64, m: &mut Metrics) {
         let st = &self.stats;
         m.insert("evaporated_mass".into(), st.mass);
         m.insert(
@@ -640,7 +643,6 @@ impl Effect for Evaporation {
             m.insert("interface_area".into(), r.area);
         }
         let Some(ex) = self.exact else { return };
-        let _ = mesh;
         // The volume the liquid fraction lost, against the exact law.
         let (s, v_exact) = self.exact_state(&ex, t);
         let lost_exact = self.initial_volume - v_exact;
