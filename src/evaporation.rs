@@ -43,7 +43,7 @@
 
 use crate::case::{Case, ExactSection, ExactShape};
 use crate::diagnosis::{Location, Violation};
-use crate::discretisation::fv_matrix::Assembler;
+use crate::discretisation::fv_matrix::{Assembler, SolverSet};
 use crate::discretisation::{fvc, fvm, FvMatrix};
 use crate::effect::{DtLimit, Effect, Metrics, OutputFields, StepInfo};
 use crate::fields::{flatten_mut, ScalarField};
@@ -99,10 +99,6 @@ pub struct EvaporationReport {
     /// $|\Delta V_{liquid} - \sum_c\dot m_cV_c\Delta t/\rho_l|$ relative to the evaporated
     /// volume.
     pub balance_error: f64,
-    /// Share of the demanded mass that found no liquid [-].
-    pub shortfall: f64,
-    /// Iterations of the $\psi$ solve (0: none was needed).
-    pub psi_iterations: i32,
 }
 
 /// Figures of the run so far.
@@ -112,7 +108,6 @@ struct Stats {
     demanded: f64,
     max_balance_error: f64,
     psi_iterations: i64,
-    steps: usize,
     gas_velocity_error: f64,
     gas_cell_velocity_error: f64,
     gas_flux_error: f64,
@@ -201,14 +196,8 @@ impl Evaporation {
             stage: "evaporation: liquid velocity potential setup".into(),
             source: e,
         };
-        let mut asm = Assembler::new(mesh).map_err(solver)?;
-        asm.assemble(mesh, &matrix).map_err(solver)?;
-        let mut ksp = Ksp::new(&mesh.comm, "psi_").map_err(solver)?;
-        ksp.set_operators(&asm.mat).map_err(solver)?;
-        ksp.set_from_options().map_err(solver)?;
-        ksp.set_reuse_preconditioner(true).map_err(solver)?;
-        let b = PVec::new(&mesh.comm, mesh.n_owned, Some(mesh.n_global)).map_err(solver)?;
-        let x = PVec::new(&mesh.comm, mesh.n_owned, Some(mesh.n_global)).map_err(solver)?;
+        let SolverSet { asm, ksp, b, x } =
+            SolverSet::new(mesh, &matrix, "psi_", false).map_err(solver)?;
         let lsq = fvc::LeastSquares::new(mesh).map_err(EvaporationError::Input)?;
         let local_min = mesh.cell_volume[..mesh.n_owned]
             .iter()
@@ -266,9 +255,6 @@ impl Evaporation {
             .iter()
             .fold(0.0_f64, |m, s| m.max(s.abs()));
         if mesh.max(any) == 0.0 {
-            if let Some(r) = self.last.as_mut() {
-                r.psi_iterations = 0;
-            }
             return Ok(None);
         }
         let pot = &mut self.potential;
@@ -302,9 +288,6 @@ impl Evaporation {
         pot.psi.exchange(mesh);
         pot.psi.update_boundary(mesh);
         self.stats.psi_iterations += stats.iterations as i64;
-        if let Some(r) = self.last.as_mut() {
-            r.psi_iterations = stats.iterations;
-        }
         // The matrix's own coefficients: the corrected flux is divergence free to the
         // solver's tolerance.
         let a_f = &flow.geom.delta_coeff_area;
@@ -480,12 +463,6 @@ impl Evaporation {
             } else {
                 0.0
             },
-            shortfall: if demanded > 0.0 {
-                1.0 - removed_total / demanded
-            } else {
-                0.0
-            },
-            psi_iterations: self.last.map_or(0, |r| r.psi_iterations),
         };
         self.volume = mesh.sum(
             (0..n)
@@ -496,7 +473,6 @@ impl Evaporation {
         st.mass += mass;
         st.demanded += self.rho_l * demanded;
         st.max_balance_error = st.max_balance_error.max(report.balance_error);
-        st.steps += 1;
         self.last = Some(report);
     }
 

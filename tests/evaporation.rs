@@ -13,9 +13,6 @@
 mod common;
 use common::*;
 
-/// An edit of a case file.
-type Edit = fn(String) -> String;
-
 const FILM: &str = "cases/evaporation/film.toml";
 const SPHERE: &str = "cases/evaporation/sphere.toml";
 
@@ -178,15 +175,7 @@ fn bad_evaporation_input_names_the_key() {
             "evaporation.exact.gas_band",
         ),
     ];
-    for (k, (what, edit, key)) in cases.iter().enumerate() {
-        let bad = edited(FILM, &d, &format!("bad{k}.toml"), edit);
-        assert_ne!(
-            std::fs::read_to_string(&bad).unwrap(),
-            std::fs::read_to_string(edited(FILM, &d, "base.toml", |t| t)).unwrap(),
-            "{what}: the edit did not change the file"
-        );
-        assert_run_refused(&bad, &d.join(format!("out{k}")), key, what);
-    }
+    assert_refused(FILM, &d, &cases);
 }
 
 /// Goal: evaporation next to a resolved particle (the half-dense sphere floating at the

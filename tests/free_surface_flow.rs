@@ -30,24 +30,6 @@ fn assert_bounded_and_conservative(s: &serde_json::Value) {
     assert!(dv <= 1e-10, "volume change per step {dv}");
 }
 
-/// An edit of a case file.
-type Edit = fn(String) -> String;
-
-/// Each `(what, edit, key)` applied to `case` makes a run that fails naming `key` and
-/// writes no summary (the edit must change the file).
-fn assert_refused(case: &str, d: &std::path::Path, cases: &[(&str, Edit, &str)]) {
-    let base = edited(case, d, "base.toml", |t| t);
-    for (k, (what, edit, key)) in cases.iter().enumerate() {
-        let bad = edited(case, d, &format!("bad{k}.toml"), *edit);
-        assert_ne!(
-            std::fs::read_to_string(&bad).unwrap(),
-            std::fs::read_to_string(&base).unwrap(),
-            "{what}: the edit did not change the file"
-        );
-        assert_run_refused(&bad, &d.join(format!("out{k}")), key, what);
-    }
-}
-
 /// Goal: a flat water surface under air (density ratio 1000) in a closed tank stays at
 /// rest for 100 steps: kinetic energy below 1e-18 J (measured 1e-26 J; a cell source
 /// rho g against a face pressure gradient would drive mm/s currents at the interface).

@@ -6,7 +6,7 @@
 use serde::Deserialize;
 use toml::Spanned;
 
-use super::{positive_value, CaseError, CaseFile, InvalidFn};
+use super::{optional_positive, positive_value, CaseError, CaseFile, InvalidFn};
 
 /// `[evaporation]`: the liquid evaporates at its interface (paper Eqs. 1, 4, 30, 42).
 /// Today the constant-flux mode: a prescribed mass flux per unit interface area, without
@@ -143,15 +143,7 @@ pub fn check(parsed: &CaseFile, invalid: &InvalidFn<'_>) -> Result<(), CaseError
             ("volume_tolerance", ex.volume_tolerance),
             ("gas_velocity_tolerance", ex.gas_velocity_tolerance),
         ] {
-            if let Some(t) = t {
-                if !(t > 0.0 && t.is_finite()) {
-                    return Err(invalid(
-                        0..0,
-                        &format!("evaporation.exact.{key}"),
-                        format!("must be > 0 (got {t})"),
-                    ));
-                }
-            }
+            optional_positive(t, &format!("evaporation.exact.{key}"), invalid)?;
         }
     }
     Ok(())

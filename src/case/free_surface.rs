@@ -7,7 +7,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use super::flow::time_limits;
-use super::{positive_value, CaseError, CaseFile, InvalidFn, TimeLimits};
+use super::{optional_positive, positive_value, CaseError, CaseFile, InvalidFn, TimeLimits};
 use crate::expr::Expr;
 use crate::mesh::Vec3;
 
@@ -348,15 +348,8 @@ fn bubble_reference(
             "needs flow.gravity (the bubble rises against it)".into(),
         ));
     }
-    let positive = |key: &str, v: Option<f64>| -> Result<(), CaseError> {
-        match v {
-            Some(x) if !(x.is_finite() && x > 0.0) => Err(invalid(
-                0..0,
-                &format!("free_surface.bubble.{key}"),
-                format!("must be > 0 (got {x})"),
-            )),
-            _ => Ok(()),
-        }
+    let positive = |key: &str, v: Option<f64>| {
+        optional_positive(v, &format!("free_surface.bubble.{key}"), invalid)
     };
     positive("max_velocity", b.max_velocity)?;
     positive("max_velocity_time", b.max_velocity_time)?;
@@ -556,15 +549,7 @@ fn free_surface_settings(
             ("time_scale", fr.time_scale),
             ("tolerance", fr.tolerance),
         ] {
-            if let Some(v) = v {
-                if !(v > 0.0 && v.is_finite()) {
-                    return Err(invalid(
-                        0..0,
-                        &format!("free_surface.front.{key}"),
-                        format!("must be > 0 (got {v})"),
-                    ));
-                }
-            }
+            optional_positive(v, &format!("free_surface.front.{key}"), invalid)?;
         }
         if fr.reference_time.len() != fr.reference_position.len() {
             return Err(invalid(

@@ -189,6 +189,16 @@ fn positive_value(v: &Spanned<f64>, key: &str, invalid: &InvalidFn<'_>) -> Resul
     }
 }
 
+/// An optional value that, when given, must be finite and > 0, or the error naming `key`.
+fn optional_positive(v: Option<f64>, key: &str, invalid: &InvalidFn<'_>) -> Result<(), CaseError> {
+    match v {
+        Some(x) if !(x > 0.0 && x.is_finite()) => {
+            Err(invalid(0..0, key, format!("must be > 0 (got {x})")))
+        }
+        _ => Ok(()),
+    }
+}
+
 fn line_of(text: &str, offset: usize) -> usize {
     if offset == 0 && text.is_empty() {
         return 0;

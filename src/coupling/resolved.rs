@@ -41,7 +41,7 @@
 //! its own (`fluid_density = 0`).
 
 use super::CouplingError;
-use crate::discretisation::fv_matrix::Assembler;
+use crate::discretisation::fv_matrix::{Assembler, SolverSet};
 use crate::discretisation::{fvc, fvm, FvMatrix};
 use crate::fields::ScalarField;
 use crate::flow::Flow;
@@ -90,17 +90,8 @@ impl Projection {
             stage: "coupling: velocity correction setup".into(),
             source: e,
         };
-        let mut asm = Assembler::new(mesh).map_err(solver)?;
-        if !flow.bcs.pressure_fixed {
-            asm.mat.set_constant_nullspace().map_err(solver)?;
-        }
-        asm.assemble(mesh, &matrix).map_err(solver)?;
-        let mut ksp = Ksp::new(&mesh.comm, "phi_r_").map_err(solver)?;
-        ksp.set_operators(&asm.mat).map_err(solver)?;
-        ksp.set_from_options().map_err(solver)?;
-        ksp.set_reuse_preconditioner(true).map_err(solver)?;
-        let b = PVec::new(&mesh.comm, mesh.n_owned, Some(mesh.n_global)).map_err(solver)?;
-        let x = PVec::new(&mesh.comm, mesh.n_owned, Some(mesh.n_global)).map_err(solver)?;
+        let SolverSet { asm, ksp, b, x } =
+            SolverSet::new(mesh, &matrix, "phi_r_", !flow.bcs.pressure_fixed).map_err(solver)?;
         Ok(Projection {
             asm,
             ksp,

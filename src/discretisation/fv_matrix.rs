@@ -169,3 +169,41 @@ impl Assembler {
 pub fn to_pvec(x: &mut PVec, owned: &[f64]) -> Result<(), LinalgError> {
     x.copy_from_local(owned)
 }
+
+/// A matrix assembled once into PETSc with its Krylov solver (options prefix `prefix`,
+/// its preconditioner kept between solves) and the right-hand side and solution
+/// vectors: the set a Poisson-type correction holds for the run.
+pub struct SolverSet {
+    /// The assembled matrix.
+    pub asm: Assembler,
+    /// Its solver.
+    pub ksp: crate::linalg::Ksp,
+    /// Right-hand side.
+    pub b: PVec,
+    /// Solution.
+    pub x: PVec,
+}
+
+impl SolverSet {
+    /// Assembles `matrix` (with the constant null space when `singular`: no fixed
+    /// value anywhere) and sets up its solver from the options database. Collective.
+    pub fn new(
+        mesh: &Mesh,
+        matrix: &FvMatrix,
+        prefix: &str,
+        singular: bool,
+    ) -> Result<SolverSet, LinalgError> {
+        let mut asm = Assembler::new(mesh)?;
+        if singular {
+            asm.mat.set_constant_nullspace()?;
+        }
+        asm.assemble(mesh, matrix)?;
+        let mut ksp = crate::linalg::Ksp::new(&mesh.comm, prefix)?;
+        ksp.set_operators(&asm.mat)?;
+        ksp.set_from_options()?;
+        ksp.set_reuse_preconditioner(true)?;
+        let b = PVec::new(&mesh.comm, mesh.n_owned, Some(mesh.n_global))?;
+        let x = PVec::new(&mesh.comm, mesh.n_owned, Some(mesh.n_global))?;
+        Ok(SolverSet { asm, ksp, b, x })
+    }
+}

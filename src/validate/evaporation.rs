@@ -111,6 +111,7 @@ pub fn run_validation(
         .ok_or("film.toml: no [evaporation.exact]")?
         .size
         .get_ref();
+    let u0 = film_gas_speed(&film)?;
     for (t, h_ref, u_ref, m_ref) in film_rows(&reference)? {
         if t <= 0.0 {
             continue;
@@ -133,7 +134,6 @@ pub fn run_validation(
             0.005,
             0.0,
         ));
-        let u0 = film_gas_speed(&film)?;
         let err = get(&m, "gas_velocity_error", "film")?;
         // The face velocities' largest deviation, as a speed against the table's.
         rows.push(Row::relative(

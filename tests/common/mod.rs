@@ -168,3 +168,21 @@ positions = [[0.005, 0.005, 0.012]]
     std::fs::write(&p, text).unwrap();
     s(&p).to_string()
 }
+
+/// An edit of a case file.
+pub type Edit = fn(String) -> String;
+
+/// Each `(what, edit, key)` applied to `case` makes a run that fails naming `key` and
+/// writes no summary (the edit must change the file).
+pub fn assert_refused(case: &str, d: &Path, cases: &[(&str, Edit, &str)]) {
+    let base = edited(case, d, "base.toml", |t| t);
+    for (k, (what, edit, key)) in cases.iter().enumerate() {
+        let bad = edited(case, d, &format!("bad{k}.toml"), *edit);
+        assert_ne!(
+            std::fs::read_to_string(&bad).unwrap(),
+            std::fs::read_to_string(&base).unwrap(),
+            "{what}: the edit did not change the file"
+        );
+        assert_run_refused(&bad, &d.join(format!("out{k}")), key, what);
+    }
+}
