@@ -205,7 +205,8 @@ pub fn solver_name(prefix: &str) -> String {
 /// PETSc options of the solvers a case builds: momentum `U_` (BiCGStab + block
 /// Jacobi/ILU), pressure `p_` (CG + BoomerAMG, true-residual norm so that the continuity
 /// error is what the tolerance bounds), and with the resolved coupling its correction
-/// `phi_r_`, and with evaporation the liquid's velocity potential `psi_`.
+/// `phi_r_`, and with evaporation the liquid's velocity potential `psi_` (and the vapour
+/// `Y_`).
 pub fn configure_solvers(case: &Case) -> Result<(), SimError> {
     if case.flow.is_none() {
         return Ok(());
@@ -265,6 +266,22 @@ pub fn configure_solvers(case: &Case) -> Result<(), SimError> {
         ];
         psi_defaults.extend(linalg::poisson_options("psi_"));
         configure_solver(case, "psi", "psi_", None, &psi_defaults)?;
+    }
+    if case
+        .file
+        .evaporation
+        .as_ref()
+        .is_some_and(|e| e.vapour.is_some())
+    {
+        // The vapour: an advection-diffusion matrix that changes every step (the gas's
+        // cells and flux), non-symmetric: BiCGStab + block Jacobi/ILU, as the momentum,
+        // to a tolerance below the interface fluxes' accuracy.
+        let y_defaults = [
+            opt("-Y_ksp_type", "bcgs"),
+            opt("-Y_pc_type", "bjacobi"),
+            opt("-Y_ksp_rtol", "1e-10"),
+        ];
+        configure_solver(case, "Y", "Y_", None, &y_defaults)?;
     }
     Ok(())
 }

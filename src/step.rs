@@ -420,7 +420,7 @@ pub fn advance(
                 if let Some(e) = fx.evaporation.as_mut() {
                     let _t = timers.scope("evaporation");
                     let eps = fx.coupling.as_ref().map(|c| &c.vf.eps[..]);
-                    e.evaporate(mesh, fs, flow, eps, dt);
+                    e.evaporate(mesh, fs, flow, &phi, eps, dt, step)?;
                 }
                 // [coupling] The waterline around the particles, the liquid inside them.
                 if let (Some(c), Some(p)) = (fx.coupling.as_mut(), fx.particles.as_ref()) {

@@ -206,3 +206,250 @@ fn evaporation_next_to_a_particle_stays_sound() {
         assert!(v.as_f64().is_some_and(f64::is_finite), "metric {k} = {v}");
     }
 }
+
+// ---- The vapour mode (cases/evaporation/arnold.toml; `meniscus study` runs its ladder).
+
+const ARNOLD: &str = "cases/evaporation/arnold.toml";
+
+/// Goal: the planar layer evaporating into its gas with Stefan flow (density ratio 10,
+/// B_M = 1) from the exact state at t = 0.01 to t = 1 follows evap_arnold_1d_planar.csv:
+/// every step's mass flux from t = 0.1 within 2 %, the recession within 2 %, the profile
+/// within 0.01; liquid lost = vapour produced to 1e-10 per step, alpha bounded (Y stays
+/// in [0, 1]: the run's check stops it otherwise).
+#[test]
+fn a_planar_layer_evaporates_as_the_exact_solution_with_stefan_flow() {
+    let d = tmpdir("evap_arnold");
+    let s = run_case(&root().join(ARNOLD), "N=20", 1, &d.join("out"));
+    assert_conservative(&s);
+    for (k, tol) in [
+        ("vapour_mass_flux_error", 0.02),
+        ("interface_recession_error", 0.02),
+        ("vapour_profile_error", 0.01),
+    ] {
+        let e = metric(&s, k);
+        assert!(e <= tol, "{k}: {e} (tolerance {tol})");
+    }
+    assert_eq!(metric(&s, "vapour_pass"), 1.0);
+    // The step is the vapour's diffusion number (dt = dx^2/D) almost throughout.
+    assert!(metric(&s, "dt_limited_by_vapour_diffusion") > 0.0);
+    let m = metric(&s, "vapour_mass_flux");
+    assert!(
+        (m - 0.357_834_55).abs() <= 0.02 * 0.357_834_55,
+        "mdot''(1) = {m}"
+    );
+}
+
+/// Goal: the recession's error falls at second order with the mesh (10 and 20 cells per
+/// unit: the ratio at least 3, order 1.6), the profile's at least at first order (ratio
+/// 2), and 2 ranks give what 1 gives to solver tolerance.
+#[test]
+fn planar_vapour_errors_fall_at_second_order_and_ranks_agree() {
+    let d = tmpdir("evap_arnold_order");
+    let coarse = run_case(&root().join(ARNOLD), "N=10", 1, &d.join("c"));
+    let fine = run_case(&root().join(ARNOLD), "N=20", 1, &d.join("f"));
+    // Recession: 7.8e-3 -> 1.4e-3 (order 2.4); profile 6.9e-4 -> 2.6e-4 (order 1.4).
+    for (k, ratio) in [
+        ("interface_recession_error", 3.0),
+        ("vapour_profile_error", 2.0),
+    ] {
+        let (a, b) = (metric(&coarse, k), metric(&fine, k));
+        assert!(a / b >= ratio, "{k}: {a} at N = 10, {b} at N = 20");
+    }
+    let two = run_case(&root().join(ARNOLD), "N=20", 2, &d.join("two"));
+    for k in ["evaporated_mass", "interface_recession", "vapour_mass_flux"] {
+        let (a, b) = (metric(&fine, k), metric(&two, k));
+        assert!(
+            (a - b).abs() <= 1e-7 * a.abs(),
+            "{k}: 1 rank {a}, 2 ranks {b}"
+        );
+    }
+}
+
+/// Goal: the vapour mode at density ratio 1000 (the layer barely recedes, the gas
+/// leaves 1000 times faster than the interface) keeps the exact flux and conserves.
+#[test]
+fn planar_vapour_at_density_ratio_1000_stays_on_the_exact_flux() {
+    let d = tmpdir("evap_arnold_1000");
+    let case = edited(ARNOLD, &d, "arnold1000.toml", |t| {
+        t.replace("density = 10.0", "density = 1000.0")
+            .replace("position_tolerance = 0.02\n", "")
+    });
+    let s = run_case(&case, "N=20", 1, &d.join("out"));
+    assert_conservative(&s);
+    let e = metric(&s, "vapour_mass_flux_error");
+    assert!(e <= 0.02, "flux error {e}");
+    let r = metric(&s, "interface_recession_error");
+    assert!(r <= 0.05, "recession error {r}");
+}
+
+/// The sphere case in the vapour mode: a drop of radius `r` in the octant, the far
+/// faces at `Y = 0`, saturation `y`.
+fn vapour_drop(d: &std::path::Path, r: f64, y: f64, end: f64) -> std::path::PathBuf {
+    edited(SPHERE, d, "drop.toml", |t| {
+        let start = t.find("[evaporation]").unwrap();
+        let stop = t.find("[time]").unwrap();
+        format!(
+            "{}[evaporation.vapour]\ndiffusivity = 0.05\ninterface_mass_fraction = {y}\n\
+             boundary = {{ xmax = 0.0, ymax = 0.0, zmax = 0.0 }}\n\n{}",
+            &t[..start],
+            &t[stop..]
+        )
+        .replace("0.4 - sqrt", &format!("{r} - sqrt"))
+        .replace("end_time = 4.0", &format!("end_time = {end}"))
+    })
+}
+
+/// Goal: a small drop (1.5 cells per radius) in the vapour mode, saturated at 0.9,
+/// evaporates down to its last cells: no NaN, alpha bounded, Y in [0, 1], liquid lost =
+/// vapour produced, 99 % of the liquid gone by t = 10 (the exact drop is gone by t = 2).
+/// What is left (0.5 %) are traces below 1 % in cells next to fuller ones: the vapour
+/// mode evaporates only from cells at or above 1/2 and from a drop's core (module doc of
+/// `meniscus::evaporation::vapour`), so these traces stay.
+#[test]
+fn a_vapour_drop_evaporates_to_nothing_without_nan() {
+    let d = tmpdir("evap_vapour_vanish");
+    let case = vapour_drop(&d, 0.15, 0.9, 10.0);
+    let s = run_case(&case, "N=10", 1, &d.join("out"));
+    assert_conservative(&s);
+    let v0 = metric(&s, "liquid_volume");
+    let v = metric(&s, "final_liquid_volume");
+    assert!(v <= 1e-2 * v0, "left {v} of {v0}");
+    for (k, v) in s["metrics"].as_object().unwrap() {
+        assert!(v.as_f64().is_some_and(f64::is_finite), "metric {k} = {v}");
+    }
+}
+
+/// Goal: a sphere evaporating by diffusion loses the same mass on 1 and 2 ranks (to
+/// solver tolerance): the interface faces across the partition count once.
+#[test]
+fn a_vapour_sphere_agrees_on_one_and_two_ranks() {
+    let d = tmpdir("evap_vapour_ranks");
+    let case = vapour_drop(&d, 0.4, 0.5, 0.5);
+    let one = run_case(&case, "N=16", 1, &d.join("one"));
+    assert_conservative(&one);
+    let two = run_case(&case, "N=16", 2, &d.join("two"));
+    for k in ["evaporated_mass", "final_liquid_volume"] {
+        let (a, b) = (metric(&one, k), metric(&two, k));
+        assert!(
+            (a - b).abs() <= 1e-7 * a.abs(),
+            "{k}: 1 rank {a}, 2 ranks {b}"
+        );
+    }
+}
+
+/// Goal: the vapour mode next to a resolved particle (the half-dense floating sphere,
+/// an open top at Y = 0): no vapour in the particle, liquid lost = vapour produced,
+/// alpha bounded, everything finite.
+#[test]
+fn vapour_evaporation_next_to_a_particle_stays_sound() {
+    let d = tmpdir("evap_vapour_particle");
+    let case = edited("cases/floating/half_density.toml", &d, "case.toml", |t| {
+        t.replace("end_time = 0.5", "end_time = 0.02")
+            .replace(
+                "[boundary.\"*\"]\ntype = \"wall\"",
+                "[boundary.\"*\"]\ntype = \"wall\"\n\n[boundary.top]\ntype = \"outlet\"\npressure = 0.0",
+            )
+            .replace(
+                "[time]",
+                "[evaporation.vapour]\ndiffusivity = 1.0e-4\ninterface_mass_fraction = 0.3\n\
+                 boundary = { top = 0.0 }\n\n[time]",
+            )
+    });
+    let s = run_case(&case, "h=0.001", 1, &d.join("out"));
+    let b = metric(&s, "evaporation_mass_balance_error");
+    assert!(b <= 1e-10, "liquid lost vs vapour produced: {b}");
+    let (lo, hi) = (metric(&s, "alpha_min"), metric(&s, "alpha_max"));
+    assert!(lo >= -1e-9 && hi <= 1.0 + 1e-9, "alpha in [{lo}, {hi}]");
+    assert!(metric(&s, "evaporated_mass") > 0.0);
+    for (k, v) in s["metrics"].as_object().unwrap() {
+        assert!(v.as_f64().is_some_and(f64::is_finite), "metric {k} = {v}");
+    }
+}
+
+/// Goal: Clausius–Clapeyron gives the saturation of evap_clausius_clapeyron.csv (its
+/// Y_cc column, 5 digits) for water at 10-80 °C.
+#[test]
+fn clausius_clapeyron_matches_the_reference_table() {
+    use meniscus::case::ClausiusClapeyron;
+    use meniscus::evaporation::vapour::saturation_mass_fraction;
+    let path = root().join("../shared/reference/evap_clausius_clapeyron.csv");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut n = 0;
+    for line in text.lines().filter(|l| l.starts_with("water,")) {
+        let c: Vec<f64> = line
+            .split(',')
+            .skip(1)
+            .map(|x| x.parse().unwrap())
+            .collect();
+        let cc = ClausiusClapeyron {
+            temperature: c[0],
+            latent_heat: c[1],
+            vapour_molar_mass: c[2],
+            boiling_temperature: c[3],
+            gas_molar_mass: 0.028965,
+        };
+        let y = saturation_mass_fraction(&cc);
+        assert!(
+            (y - c[5]).abs() <= 1e-4 * c[5],
+            "T {} K: {y} vs {}",
+            c[0],
+            c[5]
+        );
+        n += 1;
+    }
+    assert!(n >= 5, "{n} rows");
+}
+
+/// Goal: bad vapour input is refused naming the key (or the patch), writing nothing.
+#[test]
+fn bad_vapour_input_names_the_key() {
+    let d = tmpdir("evap_vapour_bad");
+    let cases: [(&str, Edit, &str); 6] = [
+        (
+            "both modes",
+            |t| {
+                t.replace(
+                    "[evaporation.vapour]",
+                    "[evaporation]\nmass_flux = 0.1\n\n[evaporation.vapour]",
+                )
+            },
+            "evaporation.mass_flux",
+        ),
+        (
+            "saturation out of range",
+            |t| {
+                t.replace(
+                    "interface_mass_fraction = 0.5",
+                    "interface_mass_fraction = 1.0",
+                )
+            },
+            "evaporation.vapour.interface_mass_fraction",
+        ),
+        (
+            "no saturation",
+            |t| t.replace("interface_mass_fraction = 0.5\n", ""),
+            "interface_mass_fraction",
+        ),
+        (
+            "unknown patch",
+            |t| t.replace("boundary = { top = 0.0 }", "boundary = { lid = 0.0 }"),
+            "evaporation.vapour.boundary.lid",
+        ),
+        (
+            "negative diffusivity",
+            |t| t.replace("diffusivity = 1.0", "diffusivity = -1.0"),
+            "evaporation.vapour.diffusivity",
+        ),
+        (
+            "initial with exact",
+            |t| {
+                t.replace(
+                    "boundary = { top = 0.0 }",
+                    "boundary = { top = 0.0 }\ninitial = \"0\"",
+                )
+            },
+            "evaporation.vapour.initial",
+        ),
+    ];
+    assert_refused(ARNOLD, &d, &cases);
+}

@@ -55,7 +55,10 @@ pub use coupling::{
     CouplingReference, CouplingSection, ForcingKind, LubricationSection, DEFAULT_RETRACTION,
     DEFAULT_VIRTUAL_MASS,
 };
-pub use evaporation::{EvaporationSection, ExactSection, ExactShape};
+pub use evaporation::{
+    ClausiusClapeyron, EvaporationSection, ExactSection, ExactShape, VapourExact, VapourProblem,
+    VapourSection,
+};
 pub use flow::{FlowSection, FlowSettings, TimeLimits, TimeScheme, TimeSection};
 pub use free_surface::{
     BubbleReference, BubbleSection, CurvatureMethod, FreeSurfaceSection, FreeSurfaceSettings,
@@ -128,7 +131,8 @@ pub struct CaseFile {
     /// PETSc options by field: `[solver.u] ksp_type = "cg"` sets `-u_ksp_type cg`; `true`
     /// gives the option without a value (`ksp_monitor = true`). Fields: the Poisson
     /// `field`, `U` and `p` with `[flow]`, `phi_r` with `[coupling]`, `psi` (the liquid's
-    /// velocity potential) with `[evaporation]`.
+    /// velocity potential) with `[evaporation]`, `Y` (the vapour) with
+    /// `[evaporation.vapour]`.
     #[serde(default)]
     #[schemars(with = "BTreeMap<String, BTreeMap<String, serde_json::Value>>")]
     pub solver: BTreeMap<String, BTreeMap<String, toml::Value>>,
@@ -270,7 +274,12 @@ impl Case {
             let known = poisson.as_ref().is_some_and(|p| &p.field == field)
                 || (flow.is_some() && (field == "U" || field == "p"))
                 || (parsed.coupling.is_some() && field == "phi_r")
-                || (parsed.evaporation.is_some() && field == "psi");
+                || (parsed.evaporation.is_some() && field == "psi")
+                || (parsed
+                    .evaporation
+                    .as_ref()
+                    .is_some_and(|e| e.vapour.is_some())
+                    && field == "Y");
             if !known {
                 return Err(invalid(
                     0..0,

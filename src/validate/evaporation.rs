@@ -11,8 +11,15 @@
 //!   the unbounded law are reported (the box's outlets bend the radial stream by a few per
 //!   cent).
 //!
+//! - the vapour mode on the planar layer of `cases/evaporation/arnold.toml` against
+//!   `../shared/reference/evap_arnold_1d_planar.csv` (density ratio 10, $B_M = 1$), from
+//!   the exact state at t = 0.01 to t = 1 at 10, 20 and 40 cells per unit (`--quick`:
+//!   20): the mass flux at t = 1 and every step's from t = 0.1 on (2 %), the recession
+//!   $s_0 - s$ from t = 0.01 to 1 (2 %), the largest error of the profile (0.01).
+//!
 //! Every row carries its wall time; `evaporation.png` plots the sphere's error against
-//! the cells per radius.
+//! the cells per radius, `evaporation_vapour.png` the planar layer's errors against the
+//! cells per unit length.
 
 use std::path::Path;
 use std::time::Instant;
@@ -78,6 +85,36 @@ fn film_rows(reference: &Path) -> Result<Vec<(f64, f64, f64, f64)>, String> {
             "{}: no example_film_seed_densities rows",
             path.display()
         ));
+    }
+    Ok(rows)
+}
+
+/// The history rows of `evap_arnold_1d_planar.csv`: (t, mdot_s, s - s0).
+fn arnold_rows(reference: &Path) -> Result<Vec<(f64, f64, f64)>, String> {
+    let path = reference.join("evap_arnold_1d_planar.csv");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut header: Option<Vec<String>> = None;
+    let mut rows = Vec::new();
+    for line in text.lines().filter(|l| !l.starts_with('#')) {
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        let Some(h) = &header else {
+            header = Some(cells.iter().map(|c| c.to_string()).collect());
+            continue;
+        };
+        if cells.first() != Some(&"history") {
+            continue;
+        }
+        let col = |name: &str| -> Result<f64, String> {
+            h.iter()
+                .position(|c| c == name)
+                .and_then(|i| cells.get(i))
+                .and_then(|c| c.parse().ok())
+                .ok_or_else(|| format!("{}: no {name} in `{line}`", path.display()))
+        };
+        rows.push((col("t")?, col("mdot_s")?, col("s_minus_s0")?));
+    }
+    if rows.is_empty() {
+        return Err(format!("{}: no history rows", path.display()));
     }
     Ok(rows)
 }
@@ -180,7 +217,78 @@ pub fn run_validation(
             wall_s: 0.0,
         });
     }
+    // The vapour mode: the planar layer from the exact state at t = 0.01 to t = 1.
+    let arnold = Case::load(&cases.join("evaporation/arnold.toml")).map_err(|e| e.to_string())?;
+    let history = arnold_rows(&reference)?;
+    let at = |t: f64| {
+        history
+            .iter()
+            .find(|r| (r.0 - t).abs() < 1e-12)
+            .copied()
+            .ok_or(format!(
+                "evap_arnold_1d_planar.csv: no history row at t = {t}"
+            ))
+    };
+    let (start, end) = (at(0.01)?, at(1.0)?);
+    let ladder: &[u32] = if quick { &[20] } else { &[10, 20, 40] };
+    let (mut flux_series, mut recession_series, mut profile_series) =
+        (Vec::new(), Vec::new(), Vec::new());
+    for &n in ladder {
+        let (m, wall, cells) = run(&arnold, n, None, out, &format!("arnold-N{n}"), comm)?;
+        let flux = Row::relative(
+            format!("planar vapour: mass flux at t = 1, N = {n} ({cells} cells)"),
+            get(&m, "vapour_mass_flux", "arnold")?,
+            end.1,
+            0.02,
+            wall,
+        );
+        let worst = get(&m, "vapour_mass_flux_error", "arnold")?;
+        let worst = Row {
+            label: format!(
+                "planar vapour: mass flux, largest error of a step from t = 0.1, N = {n}"
+            ),
+            value: worst,
+            reference: 0.0,
+            error: worst,
+            tolerance: 0.02,
+            wall_s: 0.0,
+        };
+        let recession = Row::relative(
+            format!("planar vapour: recession s0 - s from t = 0.01 to 1, N = {n}"),
+            get(&m, "interface_recession", "arnold")?,
+            start.2 - end.2,
+            0.02,
+            0.0,
+        );
+        let profile = get(&m, "vapour_profile_error", "arnold")?;
+        let profile = Row {
+            label: format!("planar vapour: largest |Y - exact| at t = 1, N = {n} (absolute)"),
+            value: profile,
+            reference: 0.0,
+            error: profile,
+            tolerance: 0.01,
+            wall_s: 0.0,
+        };
+        flux_series.push((n as f64, worst.error.max(1e-9)));
+        recession_series.push((n as f64, recession.error.max(1e-9)));
+        profile_series.push((n as f64, profile.error.max(1e-9)));
+        rows.extend([flux, worst, recession, profile]);
+    }
     let plot = if rank == 0 {
+        crate::io::plot::plot_xy(
+            &out.join("evaporation_vapour.png"),
+            "planar evaporation with Stefan flow (evap_arnold_1d_planar.csv)",
+            "cells per unit length",
+            "error",
+            &[
+                ("mass flux, worst step".into(), flux_series, false),
+                ("recession by t = 1".into(), recession_series, false),
+                ("profile at t = 1 (absolute)".into(), profile_series, false),
+            ],
+            true,
+            true,
+            Some(0.02),
+        )?;
         let path = out.join("evaporation.png");
         crate::io::plot::plot_xy(
             &path,
@@ -198,7 +306,9 @@ pub fn run_validation(
     };
     let description = "constant-flux evaporation against evap_constant_flux.csv: a planar \
                        film (rho_l 10, rho_g 1, mdot'' 0.05) at the table's times, a sphere \
-                       (R0 0.4, octant) on a ladder"
+                       (R0 0.4, octant) on a ladder; the vapour mode against \
+                       evap_arnold_1d_planar.csv (planar layer with Stefan flow, rho_l/rho_g \
+                       10, B_M 1) on a ladder"
         .to_string();
     finish(
         "evaporation",
@@ -220,5 +330,9 @@ fn film_gas_speed(case: &Case) -> Result<f64, String> {
         .ok_or("no [free_surface.gas]")?
         .density
         .get_ref();
-    Ok(*ev.mass_flux.get_ref() * (1.0 / rho_g - 1.0 / rho_l))
+    let m = ev
+        .mass_flux
+        .as_ref()
+        .ok_or("the film case has no mass_flux")?;
+    Ok(*m.get_ref() * (1.0 / rho_g - 1.0 / rho_l))
 }

@@ -1,9 +1,11 @@
-//! Evaporation as an effect of the time step (paper Eqs. 1, 4, 30, 42), in the
-//! constant-flux mode: every part of the interface loses liquid at a prescribed mass flux
-//! $\dot m''$ per unit area (the paper's first demonstration, Sec. 4.2.1, after Xia & Kamlah
-//! 2024), with no vapour field.
+//! Evaporation as an effect of the time step (paper Eqs. 1, 3, 4, 30, 42), in two modes:
+//! the constant-flux mode, where every part of the interface loses liquid at a prescribed
+//! mass flux $\dot m''$ per unit area (the paper's first demonstration, Sec. 4.2.1, after
+//! Xia & Kamlah 2024) with no vapour field, and the vapour mode ([`vapour`]), where the
+//! vapour mass fraction is transported in the gas and its diffusion off the saturated
+//! interface sets the flux of each interface face. What follows is common to both.
 //!
-//! **Mass source.** The paper's Eq. 4 writes the volumetric rate as $\dot m'' |\nabla\alpha|$.
+//! **Mass source (constant flux).** The paper's Eq. 4 writes the volumetric rate as $\dot m'' |\nabla\alpha|$.
 //! Here the interface area of a cell comes from its faces: a face between cells with
 //! liquid fractions $\alpha_P \ne \alpha_N$ holds the area $|\alpha_P - \alpha_N|\,
 //! |\hat{\mathbf n}_f\cdot\mathbf S_f|$, $\hat{\mathbf n}_f$ the interpolated unit gradient of
@@ -35,11 +37,17 @@
 //! prefix `psi_`). The mixture's mass flux $\rho_g\phi + (\rho_l-\rho_g)F_l$ with $F_l$ the
 //! liquid flux of that transport keeps $\partial_t\rho + \nabla\cdot(\rho\mathbf u) = 0$.
 //!
-//! **Step limit** `evaporation`: the interface recedes at most $C$ of a cell per step,
-//! $\Delta t \le C\,\Delta x_{min}\rho_l/\dot m''$ (`max_interface_courant`, default 0.2).
+//! In the vapour mode each interface face's mass goes to its liquid cell and is removed
+//! there the same way.
 //!
-//! The vapour-transport mode (Eqs. 3, 4 with the Stefan factor) is not built yet. A case
-//! needs an open boundary: the gas the liquid becomes must leave the domain.
+//! **Step limits** `evaporation`: the interface recedes at most $C$ of a cell per step,
+//! $\Delta t \le C\,\Delta x_{min}\rho_l/\dot m''$ (`max_interface_courant`, default 0.2;
+//! in the vapour mode with the largest face flux of the last step), and `vapour diffusion`
+//! ([`vapour`]).
+//!
+//! A case needs an open boundary: the gas the liquid becomes must leave the domain.
+
+pub mod vapour;
 
 use crate::case::{Case, ExactSection, ExactShape};
 use crate::diagnosis::{Location, Violation};
@@ -51,6 +59,7 @@ use crate::flow::Flow;
 use crate::interface::free_surface::FreeSurface;
 use crate::linalg::{Ksp, LinalgError, PVec};
 use crate::mesh::{Mesh, Vec3};
+use vapour::Vapour;
 
 /// Largest relative difference per step between the liquid volume lost and the volume
 /// evaporated.
@@ -113,6 +122,19 @@ struct Stats {
     gas_flux_error: f64,
     /// The gas flux out of the band and its exact value [m³/s].
     gas_flux: (f64, f64),
+    /// The vapour mode's planar check: the last step's mass flux and its exact mean
+    /// [kg/(m² s)], the recession and its exact value [m], the largest profile error.
+    planar: Option<PlanarStats>,
+}
+
+/// The vapour mode's planar figures at the last step.
+#[derive(Debug, Clone, Copy, Default)]
+struct PlanarStats {
+    flux: (f64, f64),
+    /// The largest relative flux error of the steps compared.
+    max_flux_error: f64,
+    recession: (f64, f64),
+    profile_error: f64,
 }
 
 /// The constant-flux laws of a case's `[evaporation.exact]`.
@@ -138,10 +160,18 @@ impl Exact {
     }
 }
 
+/// What sets the mass flux.
+pub enum Mode {
+    /// A prescribed $\dot m''$ [kg/(m² s)].
+    Flux(f64),
+    /// The vapour's diffusion.
+    Vapour(Box<Vapour>),
+}
+
 /// Evaporation at the free surface.
 pub struct Evaporation {
-    /// $\dot m''$ [kg/(m² s)].
-    pub mass_flux: f64,
+    /// What sets the mass flux.
+    pub mode: Mode,
     rho_l: f64,
     rho_g: f64,
     courant: f64,
@@ -161,6 +191,8 @@ pub struct Evaporation {
     stats: Stats,
     /// The last step's figures.
     pub last: Option<EvaporationReport>,
+    /// The last step's length [s].
+    last_dt: f64,
 }
 
 impl Evaporation {
@@ -215,8 +247,18 @@ impl Evaporation {
                 velocity_tolerance: e.gas_velocity_tolerance,
             }
         });
+        let mode = match (&ev.mass_flux, &ev.vapour) {
+            (Some(m), _) => Mode::Flux(*m.get_ref()),
+            (None, Some(v)) => Mode::Vapour(Box::new(
+                Vapour::new(
+                    mesh, v, &case.path, &flow.geom, &fs.alpha, None, ph.rho_g, ph.rho_l,
+                )
+                .map_err(EvaporationError::Input)?,
+            )),
+            (None, None) => unreachable!("checked with the case"),
+        };
         Ok(Some(Evaporation {
-            mass_flux: *ev.mass_flux.get_ref(),
+            mode,
             rho_l: ph.rho_l,
             rho_g: ph.rho_g,
             courant: ev.max_interface_courant,
@@ -237,6 +279,7 @@ impl Evaporation {
             exact,
             stats: Stats::default(),
             last: None,
+            last_dt: 0.0,
         }))
     }
 
@@ -307,6 +350,33 @@ impl Evaporation {
         Ok(Some(out))
     }
 
+    /// The vapour mode's planar check after the step that ended at `t` (collective;
+    /// nothing without `[evaporation.vapour.exact]`).
+    fn observe_vapour(&mut self, mesh: &Mesh, t: f64) {
+        let Mode::Vapour(v) = &self.mode else { return };
+        let (Some(p), Some(last)) = (v.planar, self.last) else {
+            return;
+        };
+        let section = self.initial_volume / p.s0;
+        let dt = self.last_dt;
+        let flux = (last.mass / (dt * section), p.mean_flux(t - dt, t));
+        let before = self.stats.planar.map_or(0.0, |s| s.max_flux_error);
+        let max_flux_error = if t - dt >= p.rate_from * (1.0 - 1e-12) {
+            before.max((flux.0 - flux.1).abs() / flux.1)
+        } else {
+            before
+        };
+        self.stats.planar = Some(PlanarStats {
+            flux,
+            max_flux_error,
+            recession: (
+                (self.initial_volume - self.volume) / section,
+                p.s0 - p.position(t),
+            ),
+            profile_error: v.profile_error(mesh, &p, t),
+        });
+    }
+
     /// The gradient of $\alpha$ for the interface normal (local cells): the least-squares
     /// gradient, then [`NORMAL_PASSES`] passes that average each component $k$ over the
     /// face neighbours across faces transverse to $k$ (weights 2 for the cell and
@@ -363,18 +433,27 @@ impl Evaporation {
     }
 
     /// Evaporates the liquid of the interface over `dt` after the transport: the area,
-    /// the rates, the liquid removed (and its balance), and the flow's divergence source
-    /// for this step's pressure equation. `eps` is the void fraction of resolved
-    /// particles (`None`: 1). Collective.
+    /// (in the vapour mode) the vapour advanced with the last flow step's flux `phi`, the
+    /// rates, the liquid removed (and its balance), and the flow's divergence source for
+    /// this step's pressure equation. `eps` is the void fraction of resolved particles
+    /// (`None`: 1). Collective.
+    #[allow(clippy::too_many_arguments)]
     pub fn evaporate(
         &mut self,
         mesh: &Mesh,
         fs: &mut FreeSurface,
         flow: &mut Flow,
+        phi: &[f64],
         eps: Option<&[f64]>,
         dt: f64,
-    ) {
+        step: usize,
+    ) -> Result<(), EvaporationError> {
         self.interface_area(mesh, &fs.alpha);
+        if let Mode::Vapour(v) = &mut self.mode {
+            v.advance(mesh, &fs.alpha, eps, phi, dt, step)
+                .map_err(|(stage, source)| EvaporationError::Solver { stage, source })?;
+        }
+        self.last_dt = dt;
         let n = mesh.n_owned;
         let eps_of = |c: usize| eps.map_or(1.0, |e| e[c]);
         let a = &fs.alpha.values;
@@ -382,8 +461,16 @@ impl Evaporation {
         let mut take = vec![0.0; mesh.n_local()];
         let mut unmet = vec![0.0; mesh.n_local()];
         let mut demanded = 0.0;
+        let vapour_wants = match &self.mode {
+            Mode::Vapour(v) => Some(v.demands(mesh, &fs.alpha, eps, dt, self.rho_l)),
+            Mode::Flux(_) => None,
+        };
         for c in 0..n {
-            let want = eps_of(c) * self.mass_flux * self.area[c] * dt / self.rho_l;
+            let want = match (&self.mode, &vapour_wants) {
+                (_, Some(w)) => w[c],
+                (Mode::Flux(m), None) => eps_of(c) * m * self.area[c] * dt / self.rho_l,
+                (Mode::Vapour(_), None) => unreachable!(),
+            };
             demanded += want;
             let has = eps_of(c) * a[c].max(0.0) * mesh.cell_volume[c];
             take[c] = want.min(has);
@@ -474,12 +561,22 @@ impl Evaporation {
         st.demanded += self.rho_l * demanded;
         st.max_balance_error = st.max_balance_error.max(report.balance_error);
         self.last = Some(report);
+        Ok(())
+    }
+
+    /// The prescribed flux of the constant-flux mode (the only one with exact laws
+    /// here).
+    fn prescribed(&self) -> f64 {
+        match &self.mode {
+            Mode::Flux(m) => *m,
+            Mode::Vapour(_) => 0.0,
+        }
     }
 
     /// The exact interface position $h(t)$ or $R(t)$ and the volume $V(t)$ of a
     /// verification case at time `t`.
     fn exact_state(&self, ex: &Exact, t: f64) -> (f64, f64) {
-        let s = ex.size - self.mass_flux * t / self.rho_l;
+        let s = ex.size - self.prescribed() * t / self.rho_l;
         (
             s,
             self.initial_volume * (s.max(0.0) / ex.size).powi(ex.power()),
@@ -490,7 +587,7 @@ impl Evaporation {
     /// time `t`, with the exact speed at the interface.
     fn exact_gas(&self, ex: &Exact, x: &Vec3, t: f64) -> (Vec3, f64) {
         let (s, _) = self.exact_state(ex, t);
-        let u0 = self.mass_flux * (1.0 / self.rho_g - 1.0 / self.rho_l);
+        let u0 = self.prescribed() * (1.0 / self.rho_g - 1.0 / self.rho_l);
         let d = x - ex.origin;
         match ex.shape {
             ExactShape::Film => (u0 * ex.axis, d.dot(&ex.axis) - s),
@@ -512,8 +609,9 @@ impl Evaporation {
     /// $\mathbf u\cdot\mathbf S_f$ on faces within 60° of the flow) and the cell velocity.
     /// Collective; nothing without `[evaporation.exact]`.
     pub fn observe(&mut self, mesh: &Mesh, flow: &Flow, fs: &FreeSurface, t: f64) {
+        self.observe_vapour(mesh, t);
         let Some(ex) = self.exact else { return };
-        let u0 = self.mass_flux * (1.0 / self.rho_g - 1.0 / self.rho_l);
+        let u0 = self.prescribed() * (1.0 / self.rho_g - 1.0 / self.rho_l);
         let band = (ex.band[0] * self.dx_min, ex.band[1] * self.dx_min);
         let gas = |c: usize| fs.alpha.values[c] <= 1e-6;
         let (mut face, mut cell): (f64, f64) = (0.0, 0.0);
@@ -565,16 +663,52 @@ impl Effect for Evaporation {
         "evaporation"
     }
 
-    /// The interface recedes at most `max_interface_courant` of the smallest cell.
+    /// The interface recedes at most `max_interface_courant` of the smallest cell; in
+    /// the vapour mode also the diffusion number (the smaller of the two).
     fn dt_limit(&self, _mesh: Option<&Mesh>, _last_dt: f64) -> Option<DtLimit> {
-        Some(DtLimit {
-            dt: self.courant * self.dx_min * self.rho_l / self.mass_flux,
+        let flux = match &self.mode {
+            Mode::Flux(m) => *m,
+            Mode::Vapour(v) => v.max_flux,
+        };
+        let interface = DtLimit {
+            dt: if flux > 0.0 {
+                self.courant * self.dx_min * self.rho_l / flux
+            } else {
+                f64::INFINITY
+            },
             name: "evaporation",
-        })
+        };
+        match &self.mode {
+            Mode::Vapour(v) => {
+                let diffusion = v.diffusion_number * self.dx_min * self.dx_min / v.diffusivity;
+                Some(if diffusion < interface.dt {
+                    DtLimit {
+                        dt: diffusion,
+                        name: "vapour diffusion",
+                    }
+                } else {
+                    interface
+                })
+            }
+            Mode::Flux(_) => Some(interface),
+        }
     }
 
     /// Liquid lost equals vapour produced (to [`BALANCE_TOLERANCE`]), the rate finite.
-    fn check(&mut self, _mesh: Option<&Mesh>, at: &StepInfo) -> Result<(), Violation> {
+    fn check(&mut self, mesh: Option<&Mesh>, at: &StepInfo) -> Result<(), Violation> {
+        if let (Mode::Vapour(v), Some(mesh)) = (&self.mode, mesh) {
+            if let Some((c, y)) = v.worst_out_of_range(mesh) {
+                return Err(Violation {
+                    step: at.step,
+                    time: at.time,
+                    stage: "evaporation",
+                    constraint: "vapour mass fraction Y outside [0, 1]: Y",
+                    value: y,
+                    limit: if y < 0.0 { 0.0 } else { 1.0 },
+                    location: Location::Cell(crate::diagnosis::CellRef::of(mesh, c)),
+                });
+            }
+        }
         let Some(r) = self.last else { return Ok(()) };
         if r.mass.is_finite() && r.balance_error <= BALANCE_TOLERANCE {
             return Ok(());
@@ -618,6 +752,28 @@ impl Effect for Evaporation {
         if let Some(r) = self.last {
             m.insert("interface_area".into(), r.area);
         }
+        if let Mode::Vapour(v) = &self.mode {
+            m.insert("vapour_iterations".into(), v.iterations as f64);
+            m.insert("interface_mass_fraction".into(), v.y_gamma);
+            if let (Some(p), Some(ps)) = (v.planar, st.planar) {
+                let rate_error = ps.max_flux_error;
+                let recession_error = (ps.recession.0 - ps.recession.1).abs() / ps.recession.1;
+                m.insert("vapour_mass_flux".into(), ps.flux.0);
+                m.insert("vapour_mass_flux_exact".into(), ps.flux.1);
+                m.insert("vapour_mass_flux_error".into(), rate_error);
+                m.insert("interface_recession".into(), ps.recession.0);
+                m.insert("interface_recession_exact".into(), ps.recession.1);
+                m.insert("interface_recession_error".into(), recession_error);
+                m.insert("vapour_profile_error".into(), ps.profile_error);
+                let [rate, position, profile] = p.tolerances;
+                if rate.is_some() || position.is_some() || profile.is_some() {
+                    let pass = rate.is_none_or(|t| rate_error <= t)
+                        && position.is_none_or(|t| recession_error <= t)
+                        && profile.is_none_or(|t| ps.profile_error <= t);
+                    m.insert("vapour_pass".into(), f64::from(u8::from(pass)));
+                }
+            }
+        }
         let Some(ex) = self.exact else { return };
         // The volume the liquid fraction lost, against the exact law.
         let (s, v_exact) = self.exact_state(&ex, t);
@@ -646,6 +802,9 @@ impl Effect for Evaporation {
 
     fn output(&self, mesh: &Mesh, fields: &mut OutputFields) {
         fields.scalar("evaporation_rate", self.rate.clone());
+        if let Mode::Vapour(v) = &self.mode {
+            fields.scalar("Y", v.y.values[..mesh.n_owned].to_vec());
+        }
         fields.scalar(
             "interface_area_density",
             (0..mesh.n_owned)
