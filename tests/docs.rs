@@ -80,7 +80,6 @@ fn what_the_docs_call_not_built_is_not_in_the_schema() {
     let help = meniscus(&["--help"]);
     let help = String::from_utf8_lossy(&help.stdout).to_lowercase();
     for (said, key) in [
-        ("vapour transport", "vapour"),
         ("restart", "restart"),
         ("contact angle on particles", "particle_contact_angle"),
         ("dynamic refinement", "adapt"),

@@ -453,3 +453,20 @@ fn bad_vapour_input_names_the_key() {
     ];
     assert_refused(ARNOLD, &d, &cases);
 }
+
+/// Goal: a spherical drop evaporating by diffusion with Stefan flow (the d2 law of
+/// evap_quasisteady_sphere.csv, case b, density ratio 100) at 4 cells per radius follows
+/// R^2(t) within 2 % of R0^2 to t = 20 (`meniscus validate evaporation` runs it to
+/// R = 0.3 R0), conserving.
+#[test]
+fn a_sphere_evaporates_by_the_d2_law() {
+    let d = tmpdir("evap_d2");
+    let case = edited("cases/evaporation/d2_sphere.toml", &d, "d2.toml", |t| {
+        t.replace("end_time = 65.0", "end_time = 20.0")
+    });
+    let s = run_case(&case, "N=4", 1, &d.join("out"));
+    assert_conservative(&s);
+    let e = metric(&s, "radius_squared_error");
+    assert!(e <= 0.02, "R^2 error {e}");
+    assert_eq!(metric(&s, "vapour_pass"), 1.0);
+}

@@ -107,50 +107,73 @@ pub struct ClausiusClapeyron {
 #[serde(rename_all = "snake_case")]
 pub enum VapourProblem {
     /// A planar liquid layer on a wall evaporating into a semi-infinite gas with Stefan
-    /// flow (the Arnold problem): $\sqrt\pi\,\varphi e^{\varphi^2}(1 + \mathrm{erf}\,\varphi) = B_M
+    /// flow (the Arnold problem; `evap_arnold_1d_planar.csv`):
+    /// $\sqrt\pi\,\varphi e^{\varphi^2}(1 + \mathrm{erf}\,\varphi) = B_M
     /// = (Y^\Gamma - Y_\infty)/(1 - Y^\Gamma)$, $\dot m'' = \rho_g\varphi\sqrt{D/t}$,
     /// $s(t) = s_0 - 2(\rho_g/\rho_l)\varphi\sqrt{Dt}$,
     /// $Y = Y_\infty + (Y^\Gamma - Y_\infty)\,\mathrm{erfc}(z/(2\sqrt{Dt}) - \varphi)/\mathrm{erfc}(-\varphi)$.
     Planar,
+    /// A spherical drop evaporating quasi-steadily by diffusion (the d² law;
+    /// `evap_quasisteady_sphere.csv`), the far field $Y_\infty$ on a concentric sphere of
+    /// radius $R_\infty$ (`outer_radius`; absent: unbounded):
+    /// $R^2 - 2R^3/(3R_\infty) = R_0^2 - 2R_0^3/(3R_\infty) - 2D\rho_g\ln(1 + B_M)t/\rho_l$
+    /// ($\rho_g(Y^\Gamma - Y_\infty)$ for $\ln(1 + B_M)$ without the Stefan factor). The run
+    /// starts from the steady profile.
+    Sphere,
 }
 
-/// `[evaporation.vapour.exact]`: the run starts from the exact solution at its time
-/// `start_time` (the case's t = 0) and reports `vapour_mass_flux_error` (the largest
-/// relative error of a step's evaporated mass per area and time against the exact mean
-/// over that step, over the steps from `rate_from` on),
-/// `interface_recession_error` (the recession $s_0 - s$ from the liquid volume against
-/// the exact, relative) and `vapour_profile_error` (the largest $|Y - Y_{exact}|$ over the
-/// gas cells).
+/// `[evaporation.vapour.exact]`: a verification case starts from the exact state and is
+/// compared with it. `planar`: the run starts at the exact solution's time `start_time`
+/// and reports `vapour_mass_flux_error` (the largest relative error of a step's
+/// evaporated mass per area and time against the exact mean over that step, over the
+/// steps from `rate_from` on), `interface_recession_error` (the recession $s_0 - s$ from
+/// the liquid volume against the exact, relative) and `vapour_profile_error` (the
+/// largest $|Y - Y_{exact}|$ over the gas cells). `sphere`: reports
+/// `radius_squared_error`, the largest $|R^2 - R^2_{exact}|/R_0^2$ while $R \ge$
+/// `until` $R_0$, $R$ from the liquid volume ($V/V_0 = (R/R_0)^3$).
 #[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VapourExact {
-    /// `planar`.
+    /// `planar` or `sphere`.
     pub problem: VapourProblem,
-    /// The exact solution's time at the case's t = 0 [s], > 0 (its profile is then
-    /// resolved).
-    pub start_time: f64,
-    /// The interface's distance from the wall at the case's t = 0 [m], > 0.
+    /// `planar`: the exact solution's time at the case's t = 0 [s], > 0 (its profile is
+    /// then resolved).
+    pub start_time: Option<f64>,
+    /// The interface's distance from the wall (`planar`) or the drop's radius (`sphere`)
+    /// at the case's t = 0 [m], > 0.
     pub size: f64,
-    /// A point of the wall [m] (default the origin).
+    /// A point of the wall, or the drop's centre [m] (default the origin).
     #[serde(default)]
     pub origin: [f64; 3],
-    /// The wall's normal, into the liquid [-], non-zero (default z).
+    /// `planar`: the wall's normal, into the liquid [-], non-zero (default z).
     #[serde(default = "default_axis")]
     pub axis: [f64; 3],
     /// The far-field mass fraction $Y_\infty$ [-], in [0, 1) (default 0).
     #[serde(default)]
     pub far_field: f64,
-    /// The run time from which the mass flux of every step is compared [s], >= 0
-    /// (default 0: all steps; the first steps resolve the start's thin profile).
+    /// `sphere`: the radius $R_\infty$ of the far field [m], > `size` (absent: unbounded).
+    pub outer_radius: Option<f64>,
+    /// `planar`: the run time from which the mass flux of every step is compared [s],
+    /// >= 0 (default 0: all steps; the first steps resolve the start's thin profile).
     #[serde(default)]
     pub rate_from: f64,
-    /// Largest relative error of the mass flux accepted [-] (reported as `vapour_pass`
-    /// with the other tolerances; absent: not judged).
+    /// `sphere`: compare while $R/R_0$ is at least this [-], in (0, 1) (default 0.3).
+    #[serde(default = "default_until")]
+    pub until: f64,
+    /// `planar`: largest relative error of the mass flux accepted [-] (reported as
+    /// `vapour_pass` with the other tolerances; absent: not judged).
     pub rate_tolerance: Option<f64>,
-    /// Largest relative error of the recession accepted [-] (absent: not judged).
+    /// `planar`: largest relative error of the recession accepted [-] (absent: not
+    /// judged).
     pub position_tolerance: Option<f64>,
-    /// Largest error of the profile accepted [-] (absent: not judged).
+    /// `planar`: largest error of the profile accepted [-] (absent: not judged).
     pub profile_tolerance: Option<f64>,
+    /// `sphere`: largest `radius_squared_error` accepted [-] (absent: not judged).
+    pub radius_tolerance: Option<f64>,
+}
+
+fn default_until() -> f64 {
+    0.3
 }
 
 fn default_interface_courant() -> f64 {
@@ -389,8 +412,38 @@ fn check_vapour(v: &VapourSection, invalid: &InvalidFn<'_>) -> Result<(), CaseEr
                     .into(),
             ));
         }
-        for (key, x) in [("start_time", ex.start_time), ("size", ex.size)] {
-            optional_positive(Some(x), &format!("evaporation.vapour.exact.{key}"), invalid)?;
+        optional_positive(Some(ex.size), "evaporation.vapour.exact.size", invalid)?;
+        match ex.problem {
+            VapourProblem::Planar => {
+                let Some(t0) = ex.start_time else {
+                    return Err(invalid(
+                        0..0,
+                        "evaporation.vapour.exact.start_time",
+                        "the planar problem needs the exact solution's time at the start \
+                         (its profile at t = 0 is a step)"
+                            .into(),
+                    ));
+                };
+                optional_positive(Some(t0), "evaporation.vapour.exact.start_time", invalid)?;
+            }
+            VapourProblem::Sphere => {
+                if let Some(r) = ex.outer_radius {
+                    if !(r > ex.size && r.is_finite()) {
+                        return Err(invalid(
+                            0..0,
+                            "evaporation.vapour.exact.outer_radius",
+                            format!("must exceed the drop's radius {} (got {r})", ex.size),
+                        ));
+                    }
+                }
+                if !(ex.until > 0.0 && ex.until < 1.0) {
+                    return Err(invalid(
+                        0..0,
+                        "evaporation.vapour.exact.until",
+                        format!("must be in (0, 1) (got {})", ex.until),
+                    ));
+                }
+            }
         }
         let n = ex.axis;
         if !(n.iter().all(|x| x.is_finite()) && n.iter().any(|&x| x != 0.0)) {
@@ -412,6 +465,7 @@ fn check_vapour(v: &VapourSection, invalid: &InvalidFn<'_>) -> Result<(), CaseEr
             ("rate_tolerance", ex.rate_tolerance),
             ("position_tolerance", ex.position_tolerance),
             ("profile_tolerance", ex.profile_tolerance),
+            ("radius_tolerance", ex.radius_tolerance),
         ] {
             optional_positive(t, &format!("evaporation.vapour.exact.{key}"), invalid)?;
         }

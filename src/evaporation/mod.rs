@@ -125,6 +125,19 @@ struct Stats {
     /// The vapour mode's planar check: the last step's mass flux and its exact mean
     /// [kg/(m² s)], the recession and its exact value [m], the largest profile error.
     planar: Option<PlanarStats>,
+    /// The vapour mode's sphere check.
+    sphere: Option<SphereStats>,
+}
+
+/// The vapour mode's sphere figures.
+#[derive(Debug, Clone, Copy, Default)]
+struct SphereStats {
+    /// The last radius from the volume and its exact value [m].
+    radius: (f64, f64),
+    /// The largest $|R^2 - R^2_{exact}|/R_0^2$ so far.
+    max_error: f64,
+    /// The time of the last step compared [s].
+    compared_to: f64,
 }
 
 /// The vapour mode's planar figures at the last step.
@@ -350,31 +363,47 @@ impl Evaporation {
         Ok(Some(out))
     }
 
-    /// The vapour mode's planar check after the step that ended at `t` (collective;
+    /// The vapour mode's exact check after the step that ended at `t` (collective;
     /// nothing without `[evaporation.vapour.exact]`).
     fn observe_vapour(&mut self, mesh: &Mesh, t: f64) {
         let Mode::Vapour(v) = &self.mode else { return };
-        let (Some(p), Some(last)) = (v.planar, self.last) else {
+        let (Some(exact), Some(last)) = (v.exact, self.last) else {
             return;
         };
-        let section = self.initial_volume / p.s0;
-        let dt = self.last_dt;
-        let flux = (last.mass / (dt * section), p.mean_flux(t - dt, t));
-        let before = self.stats.planar.map_or(0.0, |s| s.max_flux_error);
-        let max_flux_error = if t - dt >= p.rate_from * (1.0 - 1e-12) {
-            before.max((flux.0 - flux.1).abs() / flux.1)
-        } else {
-            before
-        };
-        self.stats.planar = Some(PlanarStats {
-            flux,
-            max_flux_error,
-            recession: (
-                (self.initial_volume - self.volume) / section,
-                p.s0 - p.position(t),
-            ),
-            profile_error: v.profile_error(mesh, &p, t),
-        });
+        match exact {
+            vapour::Exact::Planar(p) => {
+                let section = self.initial_volume / p.s0;
+                let dt = self.last_dt;
+                let flux = (last.mass / (dt * section), p.mean_flux(t - dt, t));
+                let before = self.stats.planar.map_or(0.0, |s| s.max_flux_error);
+                let max_flux_error = if t - dt >= p.rate_from * (1.0 - 1e-12) {
+                    before.max((flux.0 - flux.1).abs() / flux.1)
+                } else {
+                    before
+                };
+                self.stats.planar = Some(PlanarStats {
+                    flux,
+                    max_flux_error,
+                    recession: (
+                        (self.initial_volume - self.volume) / section,
+                        p.s0 - p.position(t),
+                    ),
+                    profile_error: v.profile_error(mesh, &p, t),
+                });
+            }
+            vapour::Exact::Sphere(s) => {
+                let r = s.r0 * (self.volume.max(0.0) / self.initial_volume).cbrt();
+                let exact = s.radius(t);
+                let st = self.stats.sphere.get_or_insert_with(SphereStats::default);
+                st.radius = (r, exact);
+                if exact >= s.until * s.r0 {
+                    st.max_error = st
+                        .max_error
+                        .max((r * r - exact * exact).abs() / (s.r0 * s.r0));
+                    st.compared_to = t;
+                }
+            }
+        }
     }
 
     /// The gradient of $\alpha$ for the interface normal (local cells): the least-squares
@@ -755,23 +784,36 @@ impl Effect for Evaporation {
         if let Mode::Vapour(v) = &self.mode {
             m.insert("vapour_iterations".into(), v.iterations as f64);
             m.insert("interface_mass_fraction".into(), v.y_gamma);
-            if let (Some(p), Some(ps)) = (v.planar, st.planar) {
-                let rate_error = ps.max_flux_error;
-                let recession_error = (ps.recession.0 - ps.recession.1).abs() / ps.recession.1;
-                m.insert("vapour_mass_flux".into(), ps.flux.0);
-                m.insert("vapour_mass_flux_exact".into(), ps.flux.1);
-                m.insert("vapour_mass_flux_error".into(), rate_error);
-                m.insert("interface_recession".into(), ps.recession.0);
-                m.insert("interface_recession_exact".into(), ps.recession.1);
-                m.insert("interface_recession_error".into(), recession_error);
-                m.insert("vapour_profile_error".into(), ps.profile_error);
-                let [rate, position, profile] = p.tolerances;
-                if rate.is_some() || position.is_some() || profile.is_some() {
-                    let pass = rate.is_none_or(|t| rate_error <= t)
-                        && position.is_none_or(|t| recession_error <= t)
-                        && profile.is_none_or(|t| ps.profile_error <= t);
-                    m.insert("vapour_pass".into(), f64::from(u8::from(pass)));
+            match (v.exact, st.planar, st.sphere) {
+                (Some(vapour::Exact::Planar(p)), Some(ps), _) => {
+                    let rate_error = ps.max_flux_error;
+                    let recession_error = (ps.recession.0 - ps.recession.1).abs() / ps.recession.1;
+                    m.insert("vapour_mass_flux".into(), ps.flux.0);
+                    m.insert("vapour_mass_flux_exact".into(), ps.flux.1);
+                    m.insert("vapour_mass_flux_error".into(), rate_error);
+                    m.insert("interface_recession".into(), ps.recession.0);
+                    m.insert("interface_recession_exact".into(), ps.recession.1);
+                    m.insert("interface_recession_error".into(), recession_error);
+                    m.insert("vapour_profile_error".into(), ps.profile_error);
+                    let [rate, position, profile] = p.tolerances;
+                    if rate.is_some() || position.is_some() || profile.is_some() {
+                        let pass = rate.is_none_or(|t| rate_error <= t)
+                            && position.is_none_or(|t| recession_error <= t)
+                            && profile.is_none_or(|t| ps.profile_error <= t);
+                        m.insert("vapour_pass".into(), f64::from(u8::from(pass)));
+                    }
                 }
+                (Some(vapour::Exact::Sphere(s)), _, Some(ss)) => {
+                    m.insert("drop_radius".into(), ss.radius.0);
+                    m.insert("drop_radius_exact".into(), ss.radius.1);
+                    m.insert("radius_squared_error".into(), ss.max_error);
+                    m.insert("radius_compared_to".into(), ss.compared_to);
+                    if let Some(tol) = s.tolerance {
+                        let pass = ss.max_error <= tol;
+                        m.insert("vapour_pass".into(), f64::from(u8::from(pass)));
+                    }
+                }
+                _ => {}
             }
         }
         let Some(ex) = self.exact else { return };

@@ -23,16 +23,12 @@
 //! distance from $g$'s centre along the face line, $\xi_g = \theta\,|\mathbf d|$ with
 //! $\theta = \tfrac32 - \alpha_l - \alpha_g$ (exact for a plane parallel to the face with
 //! the liquid beyond $l$ and the gas beyond $g$; $\theta \in (0, 1]$, continuous when $l$
-//! turns gas). The gas side's gradient at the interface (Eq. 4's $\nabla^\Gamma Y$) is the
-//! slope there of the quadratic along the face line through $Y^\Gamma$ at the interface and
-//! $Y_g$ with the slope $\nabla Y_g$ at $g$: $\partial_\xi Y|_\Gamma = 2(Y_g - Y^\Gamma)/\xi_g -
-//! \nabla Y_g\cdot\hat{\mathbf e}$, the first part implicit, $\nabla Y_g$ (least squares with
-//! the interface points, [`Vapour::interface_gradients`]) from the last step. The
-//! two-point $(Y_g - Y^\Gamma)/\xi_g$ is first order at the interface: on the planar
-//! layer it left the flux of single steps 1.7/1.5/0.6 % off at 10/20/40 cells per unit,
-//! against 1.2/0.7/0.7 % with the quadratic. Summed over a staircase of faces the fluxes
-//! make the interface's area for a plane (each face's projection). The same flux enters
-//! the gas's equation and the evaporated mass.
+//! turns gas), so the face's diffusive flux is $D_v a_f(Y^\Gamma - Y_g)/\theta$ (the gas
+//! side's gradient, Eq. 4's $\nabla^\Gamma Y$). Summed over a staircase of faces these
+//! fluxes make the interface's area for a plane (each face's projection). The same flux
+//! enters the gas's equation and the evaporated mass. It is first order at the interface
+//! (a curved profile): a step's flux ripples by about a cell's share as the interface
+//! crosses cells, while $Y$ and the evaporated mass converge at second order.
 //!
 //! **The mass source** (Eq. 4 read as the notes do, $n$ into the liquid): the face
 //! evaporates $\dot m_f = \rho_g D_v a_f(Y^\Gamma - Y_g)/(\theta(1 - Y^\Gamma))$ [kg/s],
@@ -51,7 +47,7 @@
 //! `max_diffusion_number` (the implicit solve is stable at any step: this bounds its
 //! first-order time error, which then falls as $\Delta x^2$ with the mesh).
 
-use crate::case::{ClausiusClapeyron, VapourExact, VapourSection};
+use crate::case::{ClausiusClapeyron, VapourExact, VapourProblem, VapourSection};
 use crate::discretisation::fv_matrix::Assembler;
 use crate::discretisation::FvMatrix;
 use crate::fields::{BoundaryCondition, ScalarField};
@@ -144,7 +140,7 @@ impl Planar {
         let a = Vec3::from(ex.axis);
         Planar {
             phi: Self::phi_of(b.max(0.0)),
-            t0: ex.start_time,
+            t0: ex.start_time.unwrap_or(0.0),
             s0: ex.size,
             origin: Vec3::from(ex.origin),
             axis: a / a.norm(),
@@ -193,6 +189,100 @@ impl Planar {
     }
 }
 
+/// The quasi-steady sphere (`evap_quasisteady_sphere.csv`).
+#[derive(Debug, Clone, Copy)]
+pub struct Sphere {
+    /// $R_0$ [m].
+    pub r0: f64,
+    /// $1/R_\infty$ (0: unbounded) [1/m].
+    pub inv_outer: f64,
+    /// The centre [m].
+    pub centre: Vec3,
+    /// $K$ of $F(R) = F(R_0) - Kt$ [m²/s].
+    pub k: f64,
+    /// $\ln(1 + B_M)$, or 0 without the Stefan factor.
+    pub log_b: f64,
+    /// $Y^\Gamma$, $Y_\infty$.
+    pub y_s: f64,
+    /// $Y_\infty$.
+    pub y_inf: f64,
+    /// Compare while $R/R_0 \ge$ this.
+    pub until: f64,
+    /// `radius_tolerance`.
+    pub tolerance: Option<f64>,
+}
+
+impl Sphere {
+    fn new(ex: &VapourExact, y_s: f64, d: f64, stefan: bool, rho_g: f64, rho_l: f64) -> Sphere {
+        let b = (y_s - ex.far_field) / (1.0 - y_s);
+        let (log_b, drive) = if stefan {
+            ((1.0 + b).ln(), rho_g * (1.0 + b).ln())
+        } else {
+            (0.0, rho_g * (y_s - ex.far_field))
+        };
+        Sphere {
+            r0: ex.size,
+            inv_outer: ex.outer_radius.map_or(0.0, |r| 1.0 / r),
+            centre: Vec3::from(ex.origin),
+            k: 2.0 * d * drive / rho_l,
+            log_b,
+            y_s,
+            y_inf: ex.far_field,
+            until: ex.until,
+            tolerance: ex.radius_tolerance,
+        }
+    }
+
+    /// The exact radius at run time `t` ([`d2_law_radius`]).
+    pub fn radius(&self, t: f64) -> f64 {
+        d2_law_radius(self.r0, self.inv_outer, self.k, t)
+    }
+
+    /// The steady profile around a drop of radius `r0` at `x` (`None` inside it).
+    pub fn mass_fraction(&self, x: &Vec3) -> Option<f64> {
+        let r = (x - self.centre).norm();
+        (r >= self.r0).then(|| {
+            // Beyond R_inf (a box's corners) the far field.
+            let shape = ((1.0 / self.r0 - 1.0 / r) / (1.0 / self.r0 - self.inv_outer)).min(1.0);
+            if self.log_b > 0.0 {
+                1.0 - (1.0 - self.y_s) * (self.log_b * shape).exp()
+            } else {
+                self.y_s + (self.y_inf - self.y_s) * shape
+            }
+        })
+    }
+}
+
+/// The radius at time `t` of a drop of radius `r0` evaporating by the (confined) d² law
+/// $F(R) = R^2 - 2R^3/(3R_\infty) = F(R_0) - Kt$, `inv_outer` $= 1/R_\infty$ (0:
+/// unbounded); 0 once gone (bisection: $F$ increases below $R_\infty$).
+pub fn d2_law_radius(r0: f64, inv_outer: f64, k: f64, t: f64) -> f64 {
+    let f = |r: f64| r * r - 2.0 * r * r * r * inv_outer / 3.0;
+    let target = f(r0) - k * t;
+    if target <= 0.0 {
+        return 0.0;
+    }
+    let (mut lo, mut hi) = (0.0, r0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) < target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The exact solution a verification case compares with.
+#[derive(Debug, Clone, Copy)]
+pub enum Exact {
+    /// The planar layer.
+    Planar(Planar),
+    /// The quasi-steady sphere.
+    Sphere(Sphere),
+}
+
 /// The vapour mass fraction, its solver, and the interface's mass fluxes.
 pub struct Vapour {
     /// $Y$ (owned and ghost cells, boundary faces).
@@ -209,8 +299,6 @@ pub struct Vapour {
     fixed: Vec<Option<f64>>,
     /// The flow's $|\mathbf S_f|^2/(\mathbf d\cdot\mathbf S_f)$ per face.
     dca: Vec<f64>,
-    /// $\nabla Y$ of the gas cells next to the interface at the last evaluation.
-    grad: Vec<Vec3>,
     asm: Assembler,
     ksp: Ksp,
     b: PVec,
@@ -224,8 +312,8 @@ pub struct Vapour {
     pub max_flux: f64,
     /// Krylov iterations so far.
     pub iterations: i64,
-    /// The exact planar solution, for a verification case.
-    pub planar: Option<Planar>,
+    /// The exact solution of a verification case.
+    pub exact: Option<Exact>,
 }
 
 impl Vapour {
@@ -284,10 +372,12 @@ impl Vapour {
                 }
             }
         }
-        let planar = v
-            .exact
-            .as_ref()
-            .map(|ex| Planar::new(ex, y_gamma, d, rho_g, rho_l));
+        let exact = v.exact.as_ref().map(|ex| match ex.problem {
+            VapourProblem::Planar => Exact::Planar(Planar::new(ex, y_gamma, d, rho_g, rho_l)),
+            VapourProblem::Sphere => {
+                Exact::Sphere(Sphere::new(ex, y_gamma, d, v.stefan_flow, rho_g, rho_l))
+            }
+        });
         let initial = match &v.initial {
             Some(text) => Some(crate::expr::Expr::parse(text).map_err(|e| {
                 format!("{}: evaporation.vapour.initial: {e}", case_path.display())
@@ -296,8 +386,9 @@ impl Vapour {
         };
         for c in 0..mesh.n_owned {
             let x = &mesh.cell_centre[c];
-            y.values[c] = match (&planar, &initial) {
-                (Some(p), _) => p.mass_fraction(x, 0.0).unwrap_or(y_gamma),
+            y.values[c] = match (&exact, &initial) {
+                (Some(Exact::Planar(p)), _) => p.mass_fraction(x, 0.0).unwrap_or(y_gamma),
+                (Some(Exact::Sphere(s)), _) => s.mass_fraction(x).unwrap_or(y_gamma),
                 (None, Some(e)) => e.eval(x, 0.0),
                 (None, None) => 0.0,
             };
@@ -331,7 +422,6 @@ impl Vapour {
             diffusion_number: v.max_diffusion_number,
             fixed,
             dca: geom.delta_coeff_area.clone(),
-            grad: Vec::new(),
             asm,
             ksp,
             b,
@@ -340,7 +430,7 @@ impl Vapour {
             face_rate: Vec::new(),
             max_flux: 0.0,
             iterations: 0,
-            planar,
+            exact,
         };
         vapour.classify(mesh, alpha, eps);
         for c in 0..mesh.n_owned {
@@ -422,92 +512,23 @@ impl Vapour {
         })
     }
 
-    /// The gradient of $Y$ in the owned gas cells next to the interface (others zero;
-    /// ghosts exchanged): least squares with weights $1/|\mathbf d|^3$ over the gas
-    /// neighbours, the interface points ($Y^\Gamma$ at $\theta\mathbf d$ along each interface
-    /// face's line), the fixed-value boundary faces and the mirror images of the
-    /// zero-gradient ones. On a line of cells it is the second-order central difference
-    /// on the uneven spacing the interface makes.
-    fn interface_gradients(&mut self, mesh: &Mesh, alpha: &ScalarField) {
-        let mut grad = vec![Vec3::zeros(); mesh.n_local()];
-        let mut near = vec![false; mesh.n_owned];
-        for &(_, _, g, _) in &self.face_rate {
-            if g < mesh.n_owned {
-                near[g] = true;
-            }
-        }
-        let y = &self.y.values;
-        for g in (0..mesh.n_owned).filter(|&g| near[g]) {
-            let mut gram = nalgebra::Matrix3::<f64>::zeros();
-            let mut rhs = Vec3::zeros();
-            let mut add = |d: Vec3, dy: f64| {
-                let w = 1.0 / d.norm().powi(3);
-                gram += w * d * d.transpose();
-                rhs += w * dy * d;
-            };
-            for &f in mesh.faces_of(g) {
-                if f >= mesh.n_internal {
-                    let patch = mesh.patches.iter().position(|p| p.faces().contains(&f));
-                    let d = mesh.face_centre[f] - mesh.cell_centre[g];
-                    match patch.and_then(|i| self.fixed[i]) {
-                        Some(yb) => add(d, yb - y[g]),
-                        None => {
-                            let n = mesh.face_area[f].normalize();
-                            add(2.0 * d.dot(&n) * n, 0.0);
-                        }
-                    }
-                    continue;
-                }
-                let o = if mesh.owner[f] == g {
-                    mesh.neighbour[f]
-                } else {
-                    mesh.owner[f]
-                };
-                let d = mesh.cell_centre[o] - mesh.cell_centre[g];
-                match self.phase[o] {
-                    Phase::Gas => add(d, y[o] - y[g]),
-                    Phase::Liquid => add(Self::gap(alpha, o, g) * d, self.y_gamma - y[g]),
-                    Phase::Solid => {}
-                }
-            }
-            if let Some(inv) = gram.try_inverse() {
-                grad[g] = inv * rhs;
-            }
-        }
-        mesh.exchange(crate::fields::flatten_mut(&mut grad), 3);
-        self.grad = grad;
-    }
-
-    /// The vapour flux into gas cell `g` through the interface face `f` from liquid
-    /// cell `l`, per unit diffusivity [m³/s]: the slope at the interface of the quadratic
-    /// along the face line through $Y^\Gamma$ there and $Y_g$ with the slope $\nabla Y_g$ at
-    /// $g$, $(2a_f/\theta)(Y^\Gamma - Y_g) + a_f|\mathbf d|\nabla Y_g\cdot\hat{\mathbf e}$ (the
-    /// gradient of the last evaluation).
-    fn explicit_part(&self, mesh: &Mesh, f: usize, l: usize, g: usize) -> f64 {
-        let d = mesh.cell_centre[g] - mesh.cell_centre[l];
-        self.dca[f] * self.grad.get(g).map_or(0.0, |gr| gr.dot(&d))
-    }
-
-    /// The mass rate of every local interface face from the current $Y$ (the flux the
-    /// matrix holds, so that the vapour the gas receives is the evaporated mass), and the
-    /// largest flux per area (all ranks). Collective.
+    /// The mass rate of every local interface face from the current $Y$ (the
+    /// two-point flux the matrix holds, so that the vapour the gas receives is the
+    /// evaporated mass), and the largest flux per area (all ranks). Collective.
     fn interface_fluxes(&mut self, mesh: &Mesh, alpha: &ScalarField) {
         let k = self.rho_g * self.diffusivity * self.stefan_factor();
         let faces: Vec<(usize, usize, usize)> = self.interface_faces(mesh).collect();
         self.face_rate.clear();
         let mut max_flux = 0.0_f64;
         for (f, l, g) in faces {
-            let m = (k
-                * (2.0 * self.dca[f] / Self::gap(alpha, l, g) * (self.y_gamma - self.y.values[g])
-                    + self.explicit_part(mesh, f, l, g)))
-            .max(0.0);
+            let m = (k * self.dca[f] / Self::gap(alpha, l, g) * (self.y_gamma - self.y.values[g]))
+                .max(0.0);
             self.face_rate.push((f, l, g, m));
             if l < mesh.n_owned || g < mesh.n_owned {
                 max_flux = max_flux.max(m / mesh.face_area[f].norm());
             }
         }
         self.max_flux = mesh.max(max_flux);
-        self.interface_gradients(mesh, alpha);
     }
 
     /// The liquid volume each owned cell gives over `dt` [m³]: each interface face's
@@ -632,11 +653,10 @@ impl Vapour {
                         }
                     }
                     Phase::Liquid => {
-                        let ai = 2.0 * a / Self::gap(alpha, other, row);
+                        let ai = a / Self::gap(alpha, other, row);
                         let inflow = (-out).max(0.0);
                         m.diag[row] += ai + inflow;
-                        m.source[row] += (ai + inflow) * self.y_gamma
-                            + d * self.explicit_part(mesh, f, other, row);
+                        m.source[row] += (ai + inflow) * self.y_gamma;
                     }
                     Phase::Solid => {}
                 }

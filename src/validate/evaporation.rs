@@ -17,6 +17,12 @@
 //!   20): the mass flux at t = 1 and every step's from t = 0.1 on (2 %), the recession
 //!   $s_0 - s$ from t = 0.01 to 1 (2 %), the largest error of the profile (0.01).
 //!
+//! - the vapour mode on the spherical drop of `cases/evaporation/d2_sphere.toml` against
+//!   the d² law of `../shared/reference/evap_quasisteady_sphere.csv` (case b: Stefan flow,
+//!   $B_M = 1$, density ratio 100): the law as implemented against the CSV's rows
+//!   (unbounded and $R_\infty = 10$), then $R^2(t)$ of the run within 2 % of $R_0^2$ while
+//!   $R \ge 0.3R_0$, at 4 and 6 cells per radius (`--quick`: 4, to t = 20).
+//!
 //! Every row carries its wall time; `evaporation.png` plots the sphere's error against
 //! the cells per radius, `evaporation_vapour.png` the planar layer's errors against the
 //! cells per unit length.
@@ -115,6 +121,29 @@ fn arnold_rows(reference: &Path) -> Result<Vec<(f64, f64, f64)>, String> {
     }
     if rows.is_empty() {
         return Err(format!("{}: no history rows", path.display()));
+    }
+    Ok(rows)
+}
+
+/// The case-b rows of `evap_quasisteady_sphere.csv`: (t, R unbounded, R confined).
+fn d2_rows(reference: &Path) -> Result<Vec<(f64, f64, f64)>, String> {
+    let path = reference.join("evap_quasisteady_sphere.csv");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut rows = Vec::new();
+    for line in text.lines().filter(|l| l.starts_with("b_stefan_flow,")) {
+        let c: Vec<f64> = line
+            .split(',')
+            .skip(1)
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| format!("{}: `{line}`: {e}", path.display()))?;
+        if c.len() < 4 {
+            return Err(format!("{}: short row `{line}`", path.display()));
+        }
+        rows.push((c[0], c[1], c[3]));
+    }
+    if rows.is_empty() {
+        return Err(format!("{}: no b_stefan_flow rows", path.display()));
     }
     Ok(rows)
 }
@@ -274,7 +303,61 @@ pub fn run_validation(
         profile_series.push((n as f64, profile.error.max(1e-9)));
         rows.extend([flux, worst, recession, profile]);
     }
+    // The d2 law as implemented against the CSV (R0 1, D 1, rho_g/rho_l 1/100, ln 2),
+    // unbounded and at R_inf = 10, while R >= 0.3 (and not gone).
+    let k = 2.0 * 1.0 * std::f64::consts::LN_2 / 100.0;
+    let mut law = 0.0_f64;
+    for (t, r_free, r_conf) in d2_rows(&reference)? {
+        for (inv, r) in [(0.0, r_free), (0.1, r_conf)] {
+            if r >= 0.3 {
+                let got = crate::evaporation::vapour::d2_law_radius(1.0, inv, k, t);
+                law = law.max((got * got - r * r).abs());
+            }
+        }
+    }
+    rows.push(Row {
+        label: "d2 law as implemented vs evap_quasisteady_sphere.csv (case b, R^2 / R0^2)".into(),
+        value: law,
+        reference: 0.0,
+        error: law,
+        tolerance: 1e-6,
+        wall_s: 0.0,
+    });
+    let d2 = Case::load(&cases.join("evaporation/d2_sphere.toml")).map_err(|e| e.to_string())?;
+    let (ladder, end): (&[u32], Option<f64>) = if quick {
+        (&[4], Some(20.0))
+    } else {
+        (&[4, 6], None)
+    };
+    let mut d2_series = Vec::new();
+    for &n in ladder {
+        let (m, wall, cells) = run(&d2, n, end, out, &format!("d2-N{n}"), comm)?;
+        let e = get(&m, "radius_squared_error", "d2 sphere")?;
+        let until = get(&m, "radius_compared_to", "d2 sphere")?;
+        rows.push(Row {
+            label: format!(
+                "d2 sphere: largest |R^2 - R^2_exact| / R0^2 to t = {until:.1}, {n} cells/R \
+                 ({cells} cells)"
+            ),
+            value: e,
+            reference: 0.0,
+            error: e,
+            tolerance: 0.02,
+            wall_s: wall,
+        });
+        d2_series.push((n as f64, e.max(1e-9)));
+    }
     let plot = if rank == 0 {
+        crate::io::plot::plot_xy(
+            &out.join("evaporation_d2.png"),
+            "evaporating sphere (d2 law, Stefan flow): largest error of R^2 / R0^2",
+            "cells per radius",
+            "error",
+            &[("meniscus".into(), d2_series, false)],
+            true,
+            true,
+            Some(0.02),
+        )?;
         crate::io::plot::plot_xy(
             &out.join("evaporation_vapour.png"),
             "planar evaporation with Stefan flow (evap_arnold_1d_planar.csv)",
@@ -308,7 +391,8 @@ pub fn run_validation(
                        film (rho_l 10, rho_g 1, mdot'' 0.05) at the table's times, a sphere \
                        (R0 0.4, octant) on a ladder; the vapour mode against \
                        evap_arnold_1d_planar.csv (planar layer with Stefan flow, rho_l/rho_g \
-                       10, B_M 1) on a ladder"
+                       10, B_M 1) on a ladder and evap_quasisteady_sphere.csv (a drop by the \
+                       d2 law, rho_l/rho_g 100)"
         .to_string();
     finish(
         "evaporation",
