@@ -470,3 +470,21 @@ fn a_sphere_evaporates_by_the_d2_law() {
     assert!(e <= 0.02, "R^2 error {e}");
     assert_eq!(metric(&s, "vapour_pass"), 1.0);
 }
+
+/// Goal: a hemispherical sessile drop (90°, 4 cells per radius) evaporates at Popov's
+/// total rate (evap_sessile_total_rate.csv, f = 2) within 3 %, corrected for the box
+/// (`meniscus validate evaporation` runs 45° too).
+#[test]
+fn a_sessile_drop_evaporates_at_popovs_rate() {
+    let d = tmpdir("evap_sessile");
+    let case = edited("cases/evaporation/sessile90.toml", &d, "s90.toml", |t| t);
+    let s = run_case(&case, "N=4", 1, &d.join("out"));
+    assert_conservative(&s);
+    let b: f64 = 0.02 / 0.98;
+    let exact = std::f64::consts::PI * (1.0 + b).ln() * 2.0 / (1.0 - 1.0 / 26.43);
+    let rate = 4.0 * metric(&s, "evaporation_rate");
+    assert!(
+        (rate - exact).abs() <= 0.03 * exact,
+        "rate {rate} against {exact}"
+    );
+}

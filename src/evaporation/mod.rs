@@ -22,7 +22,8 @@
 //! that cannot give its share passes the rest to its fullest face neighbour (once), and
 //! what is still missing is not evaporated (reported as `evaporation_shortfall`). The
 //! rate then is what was removed, so liquid lost and vapour produced agree to round-off
-//! (checked every step at 1e-10).
+//! (checked every step at 1e-10 of the evaporated volume, or of a millionth of its
+//! cells' liquid when that is larger: the fractions' own round-off).
 //!
 //! **Divergence source** (Eqs. 1 and 42): $\nabla\cdot\mathbf u = s = \dot m_c(1/\rho_g -
 //! 1/\rho_l)$, handed to the flow's pressure equation and the particles' correction.
@@ -65,6 +66,10 @@ use vapour::Vapour;
 /// evaporated.
 pub const BALANCE_TOLERANCE: f64 = 1e-10;
 
+/// The balance is relative to the evaporated volume, or to this fraction of the liquid
+/// of the cells it came from when that is larger (the round-off of their fractions).
+const BALANCE_FLOOR: f64 = 1e-6;
+
 /// Passes of the transverse average of the normal ([`Evaporation::normals`]).
 const NORMAL_PASSES: usize = 2;
 
@@ -106,7 +111,7 @@ pub struct EvaporationReport {
     /// Interface area [m²] (all ranks).
     pub area: f64,
     /// $|\Delta V_{liquid} - \sum_c\dot m_cV_c\Delta t/\rho_l|$ relative to the evaporated
-    /// volume.
+    /// volume (or to a millionth of the liquid of its cells, when larger).
     pub balance_error: f64,
 }
 
@@ -561,6 +566,16 @@ impl Evaporation {
                 .map(|&(c, a0)| eps_of(c) * (a0 - fs.alpha.values[c]) * mesh.cell_volume[c])
                 .sum(),
         );
+        // The fractions carry 16 digits: a removal smaller than a millionth of its cells'
+        // liquid is measured against that millionth (below, the difference of fractions
+        // is round-off, not removal).
+        let floor = BALANCE_FLOOR
+            * mesh.sum(
+                changed
+                    .iter()
+                    .map(|&(c, a0)| eps_of(c) * a0.abs() * mesh.cell_volume[c])
+                    .sum(),
+            );
         let ds = 1.0 / self.rho_g - 1.0 / self.rho_l;
         let mut area = 0.0;
         for c in 0..n {
@@ -570,7 +585,7 @@ impl Evaporation {
         }
         let demanded = mesh.sum(demanded);
         let mass = self.rho_l * removed_total;
-        let balance_error = (lost - removed_total).abs() / removed_total.max(1e-300);
+        let balance_error = (lost - removed_total).abs() / removed_total.max(floor).max(1e-300);
         let report = EvaporationReport {
             mass,
             area: mesh.sum(area),
@@ -780,6 +795,10 @@ impl Effect for Evaporation {
         m.insert("final_liquid_volume".into(), self.volume);
         if let Some(r) = self.last {
             m.insert("interface_area".into(), r.area);
+            if self.last_dt > 0.0 {
+                // The last step's total rate [kg/s].
+                m.insert("evaporation_rate".into(), r.mass / self.last_dt);
+            }
         }
         if let Mode::Vapour(v) = &self.mode {
             m.insert("vapour_iterations".into(), v.iterations as f64);

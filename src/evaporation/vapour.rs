@@ -386,6 +386,11 @@ impl Vapour {
         };
         for c in 0..mesh.n_owned {
             let x = &mesh.cell_centre[c];
+            if alpha.values[c] >= 0.5 {
+                // A liquid cell (the classification below sets it to Y^Gamma).
+                y.values[c] = y_gamma;
+                continue;
+            }
             y.values[c] = match (&exact, &initial) {
                 (Some(Exact::Planar(p)), _) => p.mass_fraction(x, 0.0).unwrap_or(y_gamma),
                 (Some(Exact::Sphere(s)), _) => s.mass_fraction(x).unwrap_or(y_gamma),

@@ -21,7 +21,13 @@
 //!   the d² law of `../shared/reference/evap_quasisteady_sphere.csv` (case b: Stefan flow,
 //!   $B_M = 1$, density ratio 100): the law as implemented against the CSV's rows
 //!   (unbounded and $R_\infty = 10$), then $R^2(t)$ of the run within 2 % of $R_0^2$ while
-//!   $R \ge 0.3R_0$, at 4 and 6 cells per radius (`--quick`: 4, to t = 20).
+//!   $R \ge 0.3R_0$, at 4 and 6 cells per radius (`--quick`: 4, to t = 20);
+//! - the vapour mode on sessile drops (`cases/evaporation/sessile45.toml`, `sessile90.toml`)
+//!   against Popov's total rate of `../shared/reference/evap_sessile_total_rate.csv`: the
+//!   quarter drop's rate at t = 20 (the liquid 1000 times denser, so the shape holds),
+//!   times 4, against $\pi RD\rho_g\ln(1 + B_M)f(\theta)/(1 - C/R_\infty)$ (the box as a
+//!   sphere of 26.43, $C = Rf/2$), 3 %; 90° at 6, 45° at 6 (reported: the contact line's
+//!   singular flux needs more) and 8 cells per contact radius (`--quick`: 90° at 4).
 //!
 //! Every row carries its wall time; `evaporation.png` plots the sphere's error against
 //! the cells per radius, `evaporation_vapour.png` the planar layer's errors against the
@@ -146,6 +152,22 @@ fn d2_rows(reference: &Path) -> Result<Vec<(f64, f64, f64)>, String> {
         return Err(format!("{}: no b_stefan_flow rows", path.display()));
     }
     Ok(rows)
+}
+
+/// Popov's $f(\theta)$ of `evap_sessile_total_rate.csv` at `theta` degrees.
+fn popov_f(reference: &Path, theta: f64) -> Result<f64, String> {
+    let path = reference.join("evap_sessile_total_rate.csv");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    for line in text.lines().filter(|l| !l.starts_with('#')) {
+        let c: Vec<&str> = line.split(',').collect();
+        if c.first().and_then(|x| x.trim().parse::<f64>().ok()) == Some(theta) {
+            return c
+                .get(1)
+                .and_then(|x| x.trim().parse().ok())
+                .ok_or_else(|| format!("{}: bad row `{line}`", path.display()));
+        }
+    }
+    Err(format!("{}: no row at {theta} deg", path.display()))
 }
 
 /// The validation (rank 0 writes `validation.json` and the plot into `out`).
@@ -347,6 +369,34 @@ pub fn run_validation(
         });
         d2_series.push((n as f64, e.max(1e-9)));
     }
+    // Sessile drops: the total rate against Popov's.
+    let b: f64 = 0.02 / 0.98;
+    let runs: &[(u32, u32)] = if quick {
+        &[(90, 4)]
+    } else {
+        &[(90, 6), (45, 6), (45, 8)]
+    };
+    for &(theta, n) in runs {
+        let case = Case::load(&cases.join(format!("evaporation/sessile{theta}.toml")))
+            .map_err(|e| e.to_string())?;
+        let f = popov_f(&reference, theta as f64)?;
+        let exact = std::f64::consts::PI * (1.0 + b).ln() * f / (1.0 - 0.5 * f / 26.43);
+        let (m, wall, cells) = run(&case, n, None, out, &format!("sessile{theta}-N{n}"), comm)?;
+        // Below 90 deg the flux is singular at the contact line: the tolerance holds
+        // from 8 cells per contact radius (6 is reported).
+        let tol = if theta >= 90 || n >= 8 {
+            0.03
+        } else {
+            f64::INFINITY
+        };
+        rows.push(Row::relative(
+            format!("sessile {theta} deg: total rate at t = 20, {n} cells/R ({cells} cells)"),
+            4.0 * get(&m, "evaporation_rate", "sessile")?,
+            exact,
+            tol,
+            wall,
+        ));
+    }
     let plot = if rank == 0 {
         crate::io::plot::plot_xy(
             &out.join("evaporation_d2.png"),
@@ -392,7 +442,8 @@ pub fn run_validation(
                        (R0 0.4, octant) on a ladder; the vapour mode against \
                        evap_arnold_1d_planar.csv (planar layer with Stefan flow, rho_l/rho_g \
                        10, B_M 1) on a ladder and evap_quasisteady_sphere.csv (a drop by the \
-                       d2 law, rho_l/rho_g 100)"
+                       d2 law, rho_l/rho_g 100) and evap_sessile_total_rate.csv (Popov's rate \
+                       of sessile drops at 45 and 90 deg)"
         .to_string();
     finish(
         "evaporation",
