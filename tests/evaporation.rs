@@ -28,6 +28,49 @@ fn assert_conservative(s: &serde_json::Value) {
     );
 }
 
+/// Every metric of the run finite.
+fn assert_finite_metrics(s: &serde_json::Value) {
+    for (k, v) in s["metrics"].as_object().unwrap() {
+        assert!(v.as_f64().is_some_and(f64::is_finite), "metric {k} = {v}");
+    }
+}
+
+/// The metrics `keys` of a 1-rank and a 2-rank run agree to 1e-7 (solver tolerance).
+fn assert_ranks_agree(one: &serde_json::Value, two: &serde_json::Value, keys: &[&str]) {
+    for &k in keys {
+        let (a, b) = (metric(one, k), metric(two, k));
+        assert!(
+            (a - b).abs() <= 1e-7 * a.abs(),
+            "{k}: 1 rank {a}, 2 ranks {b}"
+        );
+    }
+}
+
+/// The half-dense sphere floating at the interface (cases/floating/half_density.toml)
+/// with an open top and the `[evaporation...]` section `evaporation`, run to t = 0.02:
+/// liquid lost = vapour produced, alpha bounded, something evaporated, every metric
+/// finite (not volume_drift: the liquid inside the sphere follows its waterline as it
+/// moves). Its summary.
+fn evaporate_next_to_a_particle(name: &str, evaporation: &str) -> serde_json::Value {
+    let d = tmpdir(name);
+    let case = edited("cases/floating/half_density.toml", &d, "case.toml", |t| {
+        t.replace("end_time = 0.5", "end_time = 0.02")
+            .replace(
+                "[boundary.\"*\"]\ntype = \"wall\"",
+                "[boundary.\"*\"]\ntype = \"wall\"\n\n[boundary.top]\ntype = \"outlet\"\npressure = 0.0",
+            )
+            .replace("[time]", &format!("{evaporation}\n\n[time]"))
+    });
+    let s = run_case(&case, "h=0.001", 1, &d.join("out"));
+    let b = metric(&s, "evaporation_mass_balance_error");
+    assert!(b <= 1e-10, "liquid lost vs vapour produced: {b}");
+    let (lo, hi) = (metric(&s, "alpha_min"), metric(&s, "alpha_max"));
+    assert!(lo >= -1e-9 && hi <= 1.0 + 1e-9, "alpha in [{lo}, {hi}]");
+    assert!(metric(&s, "evaporated_mass") > 0.0);
+    assert_finite_metrics(&s);
+    s
+}
+
 /// Goal: the film recedes at exactly mdot''/rho_l and the gas above it leaves at exactly
 /// mdot''(1/rho_g - 1/rho_l) (the face velocities; the discrete 1D problem has the exact
 /// solution), the liquid stays at rest.
@@ -64,13 +107,7 @@ fn a_sphere_evaporates_at_the_prescribed_rate_on_one_and_two_ranks() {
     assert!(q <= 0.02, "gas flux vs exact: {q}");
     assert_eq!(metric(&one, "evaporation_pass"), 1.0);
     let two = run_case(&root().join(SPHERE), "N=20", 2, &d.join("two"));
-    for k in ["evaporated_mass", "interface_area"] {
-        let (a, b) = (metric(&one, k), metric(&two, k));
-        assert!(
-            (a - b).abs() <= 1e-7 * a.abs(),
-            "{k}: 1 rank {a}, 2 ranks {b}"
-        );
-    }
+    assert_ranks_agree(&one, &two, &["evaporated_mass", "interface_area"]);
 }
 
 /// Goal: a small drop (1.5 cells per radius) with a strong flux evaporates to nothing:
@@ -184,27 +221,9 @@ fn bad_evaporation_input_names_the_key() {
 /// eps_f), so nothing evaporates inside the sphere.
 #[test]
 fn evaporation_next_to_a_particle_stays_sound() {
-    let d = tmpdir("evap_particle");
-    let case = edited("cases/floating/half_density.toml", &d, "case.toml", |t| {
-        t.replace("end_time = 0.5", "end_time = 0.02")
-            .replace(
-                "[boundary.\"*\"]\ntype = \"wall\"",
-                "[boundary.\"*\"]\ntype = \"wall\"\n\n[boundary.top]\ntype = \"outlet\"\npressure = 0.0",
-            )
-            .replace("[time]", "[evaporation]\nmass_flux = 0.5\n\n[time]")
-    });
-    let s = run_case(&case, "h=0.001", 1, &d.join("out"));
-    // Not volume_drift: the liquid inside the sphere follows its waterline as it moves.
-    let b = metric(&s, "evaporation_mass_balance_error");
-    assert!(b <= 1e-10, "liquid lost vs vapour produced: {b}");
-    let (lo, hi) = (metric(&s, "alpha_min"), metric(&s, "alpha_max"));
-    assert!(lo >= -1e-9 && hi <= 1.0 + 1e-9, "alpha in [{lo}, {hi}]");
-    assert!(metric(&s, "evaporated_mass") > 0.0);
+    let s = evaporate_next_to_a_particle("evap_particle", "[evaporation]\nmass_flux = 0.5");
     let di = metric(&s, "immersion_volume_residual");
     assert!(di <= 1e-10, "liquid volume the immersion left {di}");
-    for (k, v) in s["metrics"].as_object().unwrap() {
-        assert!(v.as_f64().is_some_and(f64::is_finite), "metric {k} = {v}");
-    }
 }
 
 // ---- The vapour mode (cases/evaporation/arnold.toml; `meniscus study` runs its ladder).
@@ -256,13 +275,11 @@ fn planar_vapour_errors_fall_at_second_order_and_ranks_agree() {
         assert!(a / b >= ratio, "{k}: {a} at N = 10, {b} at N = 20");
     }
     let two = run_case(&root().join(ARNOLD), "N=20", 2, &d.join("two"));
-    for k in ["evaporated_mass", "interface_recession", "vapour_mass_flux"] {
-        let (a, b) = (metric(&fine, k), metric(&two, k));
-        assert!(
-            (a - b).abs() <= 1e-7 * a.abs(),
-            "{k}: 1 rank {a}, 2 ranks {b}"
-        );
-    }
+    assert_ranks_agree(
+        &fine,
+        &two,
+        &["evaporated_mass", "interface_recession", "vapour_mass_flux"],
+    );
 }
 
 /// Goal: the vapour mode at density ratio 1000 (the layer barely recedes, the gas
@@ -314,9 +331,7 @@ fn a_vapour_drop_evaporates_to_nothing_without_nan() {
     let v0 = metric(&s, "liquid_volume");
     let v = metric(&s, "final_liquid_volume");
     assert!(v <= 1e-2 * v0, "left {v} of {v0}");
-    for (k, v) in s["metrics"].as_object().unwrap() {
-        assert!(v.as_f64().is_some_and(f64::is_finite), "metric {k} = {v}");
-    }
+    assert_finite_metrics(&s);
 }
 
 /// Goal: a sphere evaporating by diffusion loses the same mass on 1 and 2 ranks (to
@@ -328,13 +343,7 @@ fn a_vapour_sphere_agrees_on_one_and_two_ranks() {
     let one = run_case(&case, "N=16", 1, &d.join("one"));
     assert_conservative(&one);
     let two = run_case(&case, "N=16", 2, &d.join("two"));
-    for k in ["evaporated_mass", "final_liquid_volume"] {
-        let (a, b) = (metric(&one, k), metric(&two, k));
-        assert!(
-            (a - b).abs() <= 1e-7 * a.abs(),
-            "{k}: 1 rank {a}, 2 ranks {b}"
-        );
-    }
+    assert_ranks_agree(&one, &two, &["evaporated_mass", "final_liquid_volume"]);
 }
 
 /// Goal: the vapour mode next to a resolved particle (the half-dense floating sphere,
@@ -342,28 +351,11 @@ fn a_vapour_sphere_agrees_on_one_and_two_ranks() {
 /// alpha bounded, everything finite.
 #[test]
 fn vapour_evaporation_next_to_a_particle_stays_sound() {
-    let d = tmpdir("evap_vapour_particle");
-    let case = edited("cases/floating/half_density.toml", &d, "case.toml", |t| {
-        t.replace("end_time = 0.5", "end_time = 0.02")
-            .replace(
-                "[boundary.\"*\"]\ntype = \"wall\"",
-                "[boundary.\"*\"]\ntype = \"wall\"\n\n[boundary.top]\ntype = \"outlet\"\npressure = 0.0",
-            )
-            .replace(
-                "[time]",
-                "[evaporation.vapour]\ndiffusivity = 1.0e-4\ninterface_mass_fraction = 0.3\n\
-                 boundary = { top = 0.0 }\n\n[time]",
-            )
-    });
-    let s = run_case(&case, "h=0.001", 1, &d.join("out"));
-    let b = metric(&s, "evaporation_mass_balance_error");
-    assert!(b <= 1e-10, "liquid lost vs vapour produced: {b}");
-    let (lo, hi) = (metric(&s, "alpha_min"), metric(&s, "alpha_max"));
-    assert!(lo >= -1e-9 && hi <= 1.0 + 1e-9, "alpha in [{lo}, {hi}]");
-    assert!(metric(&s, "evaporated_mass") > 0.0);
-    for (k, v) in s["metrics"].as_object().unwrap() {
-        assert!(v.as_f64().is_some_and(f64::is_finite), "metric {k} = {v}");
-    }
+    evaporate_next_to_a_particle(
+        "evap_vapour_particle",
+        "[evaporation.vapour]\ndiffusivity = 1.0e-4\ninterface_mass_fraction = 0.3\n\
+         boundary = { top = 0.0 }",
+    );
 }
 
 /// Goal: Clausius–Clapeyron gives the saturation of evap_clausius_clapeyron.csv (its

@@ -484,8 +484,11 @@ impl Evaporation {
     ) -> Result<(), EvaporationError> {
         self.interface_area(mesh, &fs.alpha);
         if let Mode::Vapour(v) = &mut self.mode {
-            v.advance(mesh, &fs.alpha, eps, phi, dt, step)
-                .map_err(|(stage, source)| EvaporationError::Solver { stage, source })?;
+            v.advance(mesh, &flow.geom, &fs.alpha, eps, phi, dt)
+                .map_err(|source| EvaporationError::Solver {
+                    stage: format!("step {step}: evaporation: vapour mass fraction (Y)"),
+                    source,
+                })?;
         }
         self.last_dt = dt;
         let n = mesh.n_owned;
@@ -495,16 +498,13 @@ impl Evaporation {
         let mut take = vec![0.0; mesh.n_local()];
         let mut unmet = vec![0.0; mesh.n_local()];
         let mut demanded = 0.0;
-        let vapour_wants = match &self.mode {
-            Mode::Vapour(v) => Some(v.demands(mesh, &fs.alpha, eps, dt, self.rho_l)),
-            Mode::Flux(_) => None,
+        let wants: Vec<f64> = match &self.mode {
+            Mode::Vapour(v) => v.demands(mesh, &fs.alpha, eps, dt, self.rho_l),
+            Mode::Flux(m) => (0..n)
+                .map(|c| eps_of(c) * m * self.area[c] * dt / self.rho_l)
+                .collect(),
         };
-        for c in 0..n {
-            let want = match (&self.mode, &vapour_wants) {
-                (_, Some(w)) => w[c],
-                (Mode::Flux(m), None) => eps_of(c) * m * self.area[c] * dt / self.rho_l,
-                (Mode::Vapour(_), None) => unreachable!(),
-            };
+        for (c, &want) in wants.iter().enumerate() {
             demanded += want;
             let has = eps_of(c) * a[c].max(0.0) * mesh.cell_volume[c];
             take[c] = want.min(has);

@@ -48,8 +48,8 @@
 //! first-order time error, which then falls as $\Delta x^2$ with the mesh).
 
 use crate::case::{ClausiusClapeyron, VapourExact, VapourProblem, VapourSection};
-use crate::discretisation::fv_matrix::Assembler;
-use crate::discretisation::FvMatrix;
+use crate::discretisation::fv_matrix::{Assembler, SolverSet};
+use crate::discretisation::{FaceGeometry, FvMatrix};
 use crate::fields::{BoundaryCondition, ScalarField};
 use crate::linalg::{Ksp, LinalgError, PVec};
 use crate::mesh::{Mesh, Vec3};
@@ -297,8 +297,6 @@ pub struct Vapour {
     pub diffusion_number: f64,
     /// Fixed $Y$ per patch (`None`: zero gradient).
     fixed: Vec<Option<f64>>,
-    /// The flow's $|\mathbf S_f|^2/(\mathbf d\cdot\mathbf S_f)$ per face.
-    dca: Vec<f64>,
     asm: Assembler,
     ksp: Ksp,
     b: PVec,
@@ -325,7 +323,7 @@ impl Vapour {
         mesh: &Mesh,
         v: &VapourSection,
         case_path: &std::path::Path,
-        geom: &crate::discretisation::FaceGeometry,
+        geom: &FaceGeometry,
         alpha: &ScalarField,
         eps: Option<&[f64]>,
         rho_g: f64,
@@ -409,15 +407,12 @@ impl Vapour {
             }
         }
         let solver = |e: LinalgError| format!("evaporation: vapour solver setup: {e}");
-        let mut asm = Assembler::new(mesh).map_err(solver)?;
         let mut ident = FvMatrix::new(mesh);
         ident.diag.iter_mut().for_each(|d| *d = 1.0);
-        asm.assemble(mesh, &ident).map_err(solver)?;
-        let mut ksp = Ksp::new(&mesh.comm, "Y_").map_err(solver)?;
-        ksp.set_operators(&asm.mat).map_err(solver)?;
-        ksp.set_from_options().map_err(solver)?;
-        let b = PVec::new(&mesh.comm, mesh.n_owned, Some(mesh.n_global)).map_err(solver)?;
-        let x = PVec::new(&mesh.comm, mesh.n_owned, Some(mesh.n_global)).map_err(solver)?;
+        // The matrix changes every step: its preconditioner is rebuilt with it.
+        let SolverSet { asm, mut ksp, b, x } =
+            SolverSet::new(mesh, &ident, "Y_", false).map_err(solver)?;
+        ksp.set_reuse_preconditioner(false).map_err(solver)?;
         let mut vapour = Vapour {
             y,
             diffusivity: d,
@@ -426,7 +421,6 @@ impl Vapour {
             rho_g,
             diffusion_number: v.max_diffusion_number,
             fixed,
-            dca: geom.delta_coeff_area.clone(),
             asm,
             ksp,
             b,
@@ -445,7 +439,7 @@ impl Vapour {
         }
         vapour.y.exchange(mesh);
         vapour.y.update_boundary(mesh);
-        vapour.interface_fluxes(mesh, alpha);
+        vapour.interface_fluxes(mesh, &geom.delta_coeff_area, alpha);
         Ok(vapour)
     }
 
@@ -520,14 +514,14 @@ impl Vapour {
     /// The mass rate of every local interface face from the current $Y$ (the
     /// two-point flux the matrix holds, so that the vapour the gas receives is the
     /// evaporated mass), and the largest flux per area (all ranks). Collective.
-    fn interface_fluxes(&mut self, mesh: &Mesh, alpha: &ScalarField) {
+    fn interface_fluxes(&mut self, mesh: &Mesh, dca: &[f64], alpha: &ScalarField) {
         let k = self.rho_g * self.diffusivity * self.stefan_factor();
         let faces: Vec<(usize, usize, usize)> = self.interface_faces(mesh).collect();
         self.face_rate.clear();
         let mut max_flux = 0.0_f64;
         for (f, l, g) in faces {
-            let m = (k * self.dca[f] / Self::gap(alpha, l, g) * (self.y_gamma - self.y.values[g]))
-                .max(0.0);
+            let m =
+                (k * dca[f] / Self::gap(alpha, l, g) * (self.y_gamma - self.y.values[g])).max(0.0);
             self.face_rate.push((f, l, g, m));
             if l < mesh.n_owned || g < mesh.n_owned {
                 max_flux = max_flux.max(m / mesh.face_area[f].norm());
@@ -574,42 +568,43 @@ impl Vapour {
         want
     }
 
-    /// Advances $Y$ over `dt` in the gas of `alpha` with the face flux `phi`, then the
-    /// interface's mass fluxes from it. Collective.
+    /// Advances $Y$ over `dt` in the gas of `alpha` with the face flux `phi` (the flow's
+    /// face geometry `geom`), then the interface's mass fluxes from it. Collective.
     pub fn advance(
         &mut self,
         mesh: &Mesh,
+        geom: &FaceGeometry,
         alpha: &ScalarField,
         eps: Option<&[f64]>,
         phi: &[f64],
         dt: f64,
-        step: usize,
-    ) -> Result<(), (String, LinalgError)> {
+    ) -> Result<(), LinalgError> {
+        let dca = &geom.delta_coeff_area;
         self.classify(mesh, alpha, eps);
-        let m = self.matrix(mesh, alpha, phi, dt);
-        let stage = || format!("step {step}: evaporation: vapour mass fraction (Y)");
-        let fail = |e| (stage(), e);
-        self.asm.assemble(mesh, &m).map_err(fail)?;
-        self.b.copy_from_local(&m.source).map_err(fail)?;
-        self.x
-            .copy_from_local(&self.y.values[..mesh.n_owned])
-            .map_err(fail)?;
-        let stats = self.ksp.solve(&self.b, &mut self.x).map_err(fail)?;
+        let m = self.matrix(mesh, dca, alpha, phi, dt);
+        self.asm.assemble(mesh, &m)?;
+        self.b.copy_from_local(&m.source)?;
+        self.x.copy_from_local(&self.y.values[..mesh.n_owned])?;
+        let stats = self.ksp.solve(&self.b, &mut self.x)?;
         self.iterations += stats.iterations as i64;
-        self.x
-            .copy_to_local(&mut self.y.values[..mesh.n_owned])
-            .map_err(fail)?;
+        self.x.copy_to_local(&mut self.y.values[..mesh.n_owned])?;
         self.y.exchange(mesh);
         self.y.update_boundary(mesh);
-        self.interface_fluxes(mesh, alpha);
+        self.interface_fluxes(mesh, dca, alpha);
         Ok(())
     }
 
     /// The system of the module doc: gas rows solve Eq. 3, others keep their value
     /// ($Y^\Gamma$ in the liquid).
-    fn matrix(&mut self, mesh: &Mesh, alpha: &ScalarField, phi: &[f64], dt: f64) -> FvMatrix {
+    fn matrix(
+        &mut self,
+        mesh: &Mesh,
+        dca: &[f64],
+        alpha: &ScalarField,
+        phi: &[f64],
+        dt: f64,
+    ) -> FvMatrix {
         let n = mesh.n_owned;
-        let dca = &self.dca;
         let d = self.diffusivity;
         let mut m = FvMatrix::new(mesh);
         for c in 0..n {

@@ -74,100 +74,54 @@ fn get(m: &crate::effect::Metrics, k: &str, what: &str) -> Result<f64, String> {
         .ok_or_else(|| format!("{what}: no metric {k}"))
 }
 
-/// The film rows of `evap_constant_flux.csv`: (t, h, u_gas, evaporated mass per area).
-fn film_rows(reference: &Path) -> Result<Vec<(f64, f64, f64, f64)>, String> {
-    let path = reference.join("evap_constant_flux.csv");
+/// The columns `names` of the data rows of the reference table `file` (its `#` lines
+/// skipped, the first other line its header) whose first cell is `kind` (`None`: every
+/// row); at least one row.
+fn table(
+    reference: &Path,
+    file: &str,
+    kind: Option<&str>,
+    names: &[&str],
+) -> Result<Vec<Vec<f64>>, String> {
+    let path = reference.join(file);
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| format!("{}: no header", path.display()))?
+        .split(',')
+        .map(str::trim)
+        .collect();
+    let columns: Vec<usize> = names
+        .iter()
+        .map(|n| {
+            header
+                .iter()
+                .position(|h| h == n)
+                .ok_or_else(|| format!("{}: no column {n}", path.display()))
+        })
+        .collect::<Result<_, _>>()?;
     let mut rows = Vec::new();
-    for line in text.lines().filter(|l| !l.starts_with('#')) {
+    for line in lines {
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        if cells.first() != Some(&"example_film_seed_densities") {
+        if kind.is_some_and(|k| cells.first() != Some(&k)) {
             continue;
         }
-        let num = |i: usize| -> Result<f64, String> {
-            cells
-                .get(i)
-                .and_then(|c| c.parse().ok())
-                .ok_or_else(|| format!("{}: bad row `{line}`", path.display()))
-        };
-        rows.push((num(3)?, num(4)?, num(5)?, num(6)?));
+        let row = columns
+            .iter()
+            .map(|&i| cells.get(i).and_then(|c| c.parse().ok()))
+            .collect::<Option<Vec<f64>>>()
+            .ok_or_else(|| format!("{}: bad row `{line}`", path.display()))?;
+        rows.push(row);
     }
     if rows.is_empty() {
         return Err(format!(
-            "{}: no example_film_seed_densities rows",
-            path.display()
+            "{}: no {} rows",
+            path.display(),
+            kind.unwrap_or("data")
         ));
     }
     Ok(rows)
-}
-
-/// The history rows of `evap_arnold_1d_planar.csv`: (t, mdot_s, s - s0).
-fn arnold_rows(reference: &Path) -> Result<Vec<(f64, f64, f64)>, String> {
-    let path = reference.join("evap_arnold_1d_planar.csv");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut header: Option<Vec<String>> = None;
-    let mut rows = Vec::new();
-    for line in text.lines().filter(|l| !l.starts_with('#')) {
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        let Some(h) = &header else {
-            header = Some(cells.iter().map(|c| c.to_string()).collect());
-            continue;
-        };
-        if cells.first() != Some(&"history") {
-            continue;
-        }
-        let col = |name: &str| -> Result<f64, String> {
-            h.iter()
-                .position(|c| c == name)
-                .and_then(|i| cells.get(i))
-                .and_then(|c| c.parse().ok())
-                .ok_or_else(|| format!("{}: no {name} in `{line}`", path.display()))
-        };
-        rows.push((col("t")?, col("mdot_s")?, col("s_minus_s0")?));
-    }
-    if rows.is_empty() {
-        return Err(format!("{}: no history rows", path.display()));
-    }
-    Ok(rows)
-}
-
-/// The case-b rows of `evap_quasisteady_sphere.csv`: (t, R unbounded, R confined).
-fn d2_rows(reference: &Path) -> Result<Vec<(f64, f64, f64)>, String> {
-    let path = reference.join("evap_quasisteady_sphere.csv");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut rows = Vec::new();
-    for line in text.lines().filter(|l| l.starts_with("b_stefan_flow,")) {
-        let c: Vec<f64> = line
-            .split(',')
-            .skip(1)
-            .map(|x| x.trim().parse::<f64>())
-            .collect::<Result<_, _>>()
-            .map_err(|e| format!("{}: `{line}`: {e}", path.display()))?;
-        if c.len() < 4 {
-            return Err(format!("{}: short row `{line}`", path.display()));
-        }
-        rows.push((c[0], c[1], c[3]));
-    }
-    if rows.is_empty() {
-        return Err(format!("{}: no b_stefan_flow rows", path.display()));
-    }
-    Ok(rows)
-}
-
-/// Popov's $f(\theta)$ of `evap_sessile_total_rate.csv` at `theta` degrees.
-fn popov_f(reference: &Path, theta: f64) -> Result<f64, String> {
-    let path = reference.join("evap_sessile_total_rate.csv");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    for line in text.lines().filter(|l| !l.starts_with('#')) {
-        let c: Vec<&str> = line.split(',').collect();
-        if c.first().and_then(|x| x.trim().parse::<f64>().ok()) == Some(theta) {
-            return c
-                .get(1)
-                .and_then(|x| x.trim().parse().ok())
-                .ok_or_else(|| format!("{}: bad row `{line}`", path.display()));
-        }
-    }
-    Err(format!("{}: no row at {theta} deg", path.display()))
 }
 
 /// The validation (rank 0 writes `validation.json` and the plot into `out`).
@@ -200,7 +154,14 @@ pub fn run_validation(
         .size
         .get_ref();
     let u0 = film_gas_speed(&film)?;
-    for (t, h_ref, u_ref, m_ref) in film_rows(&reference)? {
+    let film_rows = table(
+        &reference,
+        "evap_constant_flux.csv",
+        Some("example_film_seed_densities"),
+        &["t", "h_or_R", "u_gas", "evap_mass_per_area_or_area"],
+    )?;
+    for r in film_rows {
+        let (t, h_ref, u_ref, m_ref) = (r[0], r[1], r[2], r[3]);
         if t <= 0.0 {
             continue;
         }
@@ -270,12 +231,17 @@ pub fn run_validation(
     }
     // The vapour mode: the planar layer from the exact state at t = 0.01 to t = 1.
     let arnold = Case::load(&cases.join("evaporation/arnold.toml")).map_err(|e| e.to_string())?;
-    let history = arnold_rows(&reference)?;
+    let history = table(
+        &reference,
+        "evap_arnold_1d_planar.csv",
+        Some("history"),
+        &["t", "mdot_s", "s_minus_s0"],
+    )?;
     let at = |t: f64| {
         history
             .iter()
-            .find(|r| (r.0 - t).abs() < 1e-12)
-            .copied()
+            .find(|r| (r[0] - t).abs() < 1e-12)
+            .map(|r| (r[0], r[1], r[2]))
             .ok_or(format!(
                 "evap_arnold_1d_planar.csv: no history row at t = {t}"
             ))
@@ -329,8 +295,15 @@ pub fn run_validation(
     // unbounded and at R_inf = 10, while R >= 0.3 (and not gone).
     let k = 2.0 * 1.0 * std::f64::consts::LN_2 / 100.0;
     let mut law = 0.0_f64;
-    for (t, r_free, r_conf) in d2_rows(&reference)? {
-        for (inv, r) in [(0.0, r_free), (0.1, r_conf)] {
+    let d2_rows = table(
+        &reference,
+        "evap_quasisteady_sphere.csv",
+        Some("b_stefan_flow"),
+        &["t", "R_unbounded", "R_confined"],
+    )?;
+    for r in d2_rows {
+        let t = r[0];
+        for (inv, r) in [(0.0, r[1]), (0.1, r[2])] {
             if r >= 0.3 {
                 let got = crate::evaporation::vapour::d2_law_radius(1.0, inv, k, t);
                 law = law.max((got * got - r * r).abs());
@@ -371,6 +344,12 @@ pub fn run_validation(
     }
     // Sessile drops: the total rate against Popov's.
     let b: f64 = 0.02 / 0.98;
+    let popov = table(
+        &reference,
+        "evap_sessile_total_rate.csv",
+        None,
+        &["theta_deg", "f_popov"],
+    )?;
     let runs: &[(u32, u32)] = if quick {
         &[(90, 4)]
     } else {
@@ -379,7 +358,13 @@ pub fn run_validation(
     for &(theta, n) in runs {
         let case = Case::load(&cases.join(format!("evaporation/sessile{theta}.toml")))
             .map_err(|e| e.to_string())?;
-        let f = popov_f(&reference, theta as f64)?;
+        let f = popov
+            .iter()
+            .find(|r| r[0] == theta as f64)
+            .map(|r| r[1])
+            .ok_or(format!(
+                "evap_sessile_total_rate.csv: no row at {theta} deg"
+            ))?;
         let exact = std::f64::consts::PI * (1.0 + b).ln() * f / (1.0 - 0.5 * f / 26.43);
         let (m, wall, cells) = run(&case, n, None, out, &format!("sessile{theta}-N{n}"), comm)?;
         // Below 90 deg the flux is singular at the contact line: the tolerance holds
