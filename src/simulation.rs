@@ -723,7 +723,7 @@ pub fn check(case: &Case, comm: &SimpleCommunicator) -> Result<CheckReport, SimE
                 let kind = case
                     .boundary_for(&patch.name)
                     .map(|b| match b.contact_angle {
-                        Some(theta) => format!("{} (contact angle {theta} deg)", b.kind.name()),
+                        Some(angle) => format!("{} ({angle})", b.kind.name()),
                         None => b.kind.name().to_string(),
                     })
                     .unwrap_or_default();

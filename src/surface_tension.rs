@@ -7,7 +7,7 @@
 //! The effect exists only with `free_surface.surface_tension`; without it no curvature
 //! is computed and nothing is allocated.
 
-use crate::case::Case;
+use crate::case::{Case, ContactAngle};
 use crate::effect::{DtLimit, Effect, Metrics, OutputFields};
 use crate::flow::Flow;
 use crate::interface::curvature::Curvature;
@@ -76,7 +76,8 @@ pub struct SurfaceTension {
     pub limit: CapillaryLimit,
 }
 
-/// $\cot\theta$ of every patch's static contact angle (0 where none is given: 90°).
+/// $\cot\theta$ of every patch's static contact angle (0 where none is given: 90°;
+/// [`crate::interface::heights::PINNED`] where the contact line is pinned).
 fn contact_slopes(mesh: &Mesh, case: &Case) -> Result<Vec<f64>, InterfaceError> {
     mesh.patches
         .iter()
@@ -84,9 +85,11 @@ fn contact_slopes(mesh: &Mesh, case: &Case) -> Result<Vec<f64>, InterfaceError> 
             let bc = case
                 .boundary_section(mesh, &p.name)
                 .map_err(InterfaceError::Input)?;
-            Ok(bc
-                .contact_angle
-                .map_or(0.0, |theta| 1.0 / theta.to_radians().tan()))
+            Ok(match bc.contact_angle {
+                None => 0.0,
+                Some(ContactAngle::Degrees(theta)) => 1.0 / theta.to_radians().tan(),
+                Some(ContactAngle::Pinned(_)) => crate::interface::heights::PINNED,
+            })
         })
         .collect()
 }
@@ -125,6 +128,7 @@ impl SurfaceTension {
             settings.curvature,
             settings.curvature_filter,
             &contact_slopes(mesh, case)?,
+            Some(&settings.initial),
         )
         .map_err(InterfaceError::Input)?;
         let limit = CapillaryLimit::new(

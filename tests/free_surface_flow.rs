@@ -495,7 +495,17 @@ fn sessile_drops_relax_to_their_contact_angle() {
 #[test]
 fn contact_angle_bad_input_names_the_key() {
     let d = tmpdir("sessile-bad");
-    let cases: [(&str, Edit, &str); 7] = [
+    let cases: [(&str, Edit, &str); 9] = [
+        (
+            "a contact angle that is neither a number nor \"pinned\"",
+            |t| t.replace("contact_angle = 60.0", "contact_angle = \"pinnned\""),
+            "contact_angle",
+        ),
+        (
+            "a pinned line on a patch that is not a plane",
+            |t| t.replace("contact_angle = 60.0", "contact_angle = \"pinned\""),
+            "boundary.walls.contact_angle",
+        ),
         (
             "fraction above one",
             |t| t.replace("tolerance = 0.02\n", "tolerance = 0.02\nfraction = 2.0\n"),

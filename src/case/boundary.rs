@@ -18,6 +18,35 @@ pub enum ValueSpec {
     Expression(String),
 }
 
+/// How the interface meets a wall (`contact_angle`).
+#[derive(Debug, Clone, Copy, Deserialize, schemars::JsonSchema)]
+#[serde(untagged)]
+pub enum ContactAngle {
+    /// A static angle [degrees, through the liquid].
+    Degrees(f64),
+    /// `"pinned"`: the contact line holds where it starts (a drop on a chemical or
+    /// geometric edge, contact-angle hysteresis with the angle inside its range): no
+    /// angle is imposed, the interface meets the wall at the angle of its own shape.
+    Pinned(Pinned),
+}
+
+/// The one word of [`ContactAngle::Pinned`].
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Pinned {
+    /// `"pinned"`.
+    Pinned,
+}
+
+impl std::fmt::Display for ContactAngle {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ContactAngle::Degrees(theta) => write!(f, "contact angle {theta} deg"),
+            ContactAngle::Pinned(_) => write!(f, "contact line pinned"),
+        }
+    }
+}
+
 /// Boundary condition kinds.
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
@@ -92,7 +121,9 @@ pub struct BoundarySection {
     /// `slip` patch of a free-surface case with surface tension (absent: 90°, the
     /// zero-gradient fraction's angle). It sets the slope of the interface's heights at
     /// the wall (Afkhami & Bussmann 2008's ghost heights, [`crate::interface::heights`]).
-    pub contact_angle: Option<f64>,
+    /// `"pinned"`: the contact line does not move and the angle is the interface's own
+    /// (the heights continue along the interface's normal into the wall).
+    pub contact_angle: Option<ContactAngle>,
 }
 
 /// Every `[boundary.<patch>]` checked against the resolved effects.
@@ -128,7 +159,7 @@ pub(super) fn check(
                 format!("{:?} needs `velocity`", bc.kind),
             ));
         }
-        if let Some(theta) = bc.contact_angle {
+        if let Some(angle) = bc.contact_angle {
             let key = format!("{key}.contact_angle");
             let has_tension = parsed
                 .free_surface
@@ -154,12 +185,17 @@ pub(super) fn check(
                     ),
                 ));
             }
-            if !(theta > 0.0 && theta < 180.0) {
-                return Err(invalid(
-                    0..0,
-                    &key,
-                    format!("must be strictly between 0 and 180 degrees (got {theta})"),
-                ));
+            match angle {
+                ContactAngle::Degrees(theta) if !(theta > 0.0 && theta < 180.0) => {
+                    return Err(invalid(
+                        0..0,
+                        &key,
+                        format!(
+                            "must be strictly between 0 and 180 degrees, or \"pinned\" (got {theta})"
+                        ),
+                    ));
+                }
+                _ => {}
             }
         }
         for v in bc.velocity.iter().flatten().chain(bc.pressure.iter()) {

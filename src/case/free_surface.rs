@@ -146,8 +146,9 @@ pub struct SessileSection {
     pub origin: [f64; 3],
     /// The wall's normal into the fluid [-]: a coordinate axis, e.g. `[0, 1, 0]`.
     pub normal: [f64; 3],
-    /// The contact angle of the reference cap [degrees].
-    pub angle: f64,
+    /// The contact angle of the reference cap [degrees] (absent: the drop is measured,
+    /// not compared, e.g. on a pinned line where its angle changes).
+    pub angle: Option<f64>,
     /// Largest relative error of height and contact radius accepted [-] (default 0.02).
     pub tolerance: Option<f64>,
     /// The part of the drop inside the domain when symmetry planes cut it [-], in (0, 1]
@@ -308,8 +309,8 @@ pub struct Sessile {
     pub axis: usize,
     /// +1 if the normal into the fluid is $+\mathbf e_{axis}$, else -1.
     pub sign: f64,
-    /// Reference contact angle [rad].
-    pub angle: f64,
+    /// Reference contact angle [rad] (`None`: measured only).
+    pub angle: Option<f64>,
     /// Largest relative error of height and radius accepted.
     pub tolerance: f64,
     /// The part of the drop inside the domain (symmetry planes).
@@ -651,14 +652,11 @@ fn free_surface_settings(
                     ),
                 ));
             };
-            if !(se.angle > 0.0 && se.angle < 180.0) {
+            if let Some(angle) = se.angle.filter(|a| !(*a > 0.0 && *a < 180.0)) {
                 return Err(invalid(
                     0..0,
                     "free_surface.sessile.angle",
-                    format!(
-                        "must be strictly between 0 and 180 degrees (got {})",
-                        se.angle
-                    ),
+                    format!("must be strictly between 0 and 180 degrees (got {angle})"),
                 ));
             }
             let tolerance = se.tolerance.unwrap_or(0.02);
@@ -682,7 +680,7 @@ fn free_surface_settings(
                 origin: Vec3::from(se.origin),
                 axis,
                 sign: se.normal[axis].signum(),
-                angle: se.angle.to_radians(),
+                angle: se.angle.map(f64::to_radians),
                 tolerance,
             })
         }

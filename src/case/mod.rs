@@ -50,7 +50,7 @@ pub mod particles;
 pub mod poisson;
 pub mod reference;
 
-pub use boundary::{BoundaryKind, BoundarySection, ValueSpec};
+pub use boundary::{BoundaryKind, BoundarySection, ContactAngle, ValueSpec};
 pub use coupling::{
     CouplingReference, CouplingSection, ForcingKind, LubricationSection, DEFAULT_RETRACTION,
     DEFAULT_VIRTUAL_MASS,

@@ -124,12 +124,14 @@ impl Patch {
 
 impl Curvature {
     /// The estimator with `filter` smoothing passes and the walls' contact angles as
-    /// $\cot\theta$ per patch (collective).
+    /// $\cot\theta$ per patch, `initial` the initial level set (where pinned lines stand;
+    /// collective).
     pub fn new(
         mesh: &Mesh,
         method: CurvatureMethod,
         filter: usize,
         contact_slope: &[f64],
+        initial: Option<&crate::expr::Expr>,
     ) -> Result<Curvature, String> {
         let mut count = vec![0usize; mesh.n_owned];
         for f in 0..mesh.n_internal {
@@ -143,7 +145,7 @@ impl Curvature {
         let local = count.iter().copied().max().unwrap_or(0);
         Ok(Curvature {
             lsq: LeastSquares::new(mesh)?,
-            heights: Heights::new(mesh, contact_slope),
+            heights: Heights::new(mesh, contact_slope, initial)?,
             level_set: (method == CurvatureMethod::LevelSet).then(|| LevelSet::new(mesh)),
             slots: mesh.max(local as f64) as usize,
             filter,

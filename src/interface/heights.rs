@@ -35,9 +35,23 @@
 //! column may also stand on a wall (its liquid side ends there: the height is the
 //! liquid's thickness); its dry neighbour past the contact line continues the interface
 //! into the wall with $|\nabla h| = \tan\theta$.
+//!
+//! **Pinned contact lines.** A wall that pins the line imposes no angle but the line's
+//! position: where the initial liquid met the wall (the initial level set's zero on the
+//! wall plane, found once along each axis). The ghost beyond the wall of a column parallel
+//! to it is $2x_\ell - h$, so that the interface meets the wall at the line $x_\ell$; the
+//! dry neighbour of a column standing on the wall continues the interface straight down
+//! to the line. A line that has moved feels the curvature that drives it back (the
+//! restoring pressure of a displacement $\delta$ is of order $\sigma\delta/\Delta^2$), and
+//! the angle is the drop's own: a cap on a pinned line relaxes to the spherical cap of its
+//! volume on its contact radius (constant-contact-radius evaporation). (Continuing the
+//! interface straight across the wall instead let an evaporating cap spread by 0.2 of its
+//! radius; along the cut cell's normal, biased to 90° by the fraction's zero gradient at
+//! the wall, it pulled the cap back towards 90° and receded.)
 
 use std::cell::RefCell;
 
+use crate::expr::Expr;
 use crate::mesh::{Mesh, Vec3};
 
 /// Cosine above which a face normal is taken as a coordinate direction.
@@ -55,6 +69,10 @@ pub const END_TOLERANCE: f64 = 1e-3;
 /// A column standing on a wall is dry (its height `-inf`: the contact line is past it)
 /// below this much liquid per cell length.
 const DRY_TOLERANCE: f64 = 1e-4;
+/// The $\cot\theta$ of a wall that pins the contact line (no angle imposed).
+pub const PINNED: f64 = f64::INFINITY;
+/// A side height to be continued straight from the opposite side (a pinned line).
+const EXTRAPOLATE: f64 = f64::INFINITY;
 /// Cells on either side of the centre of a column.
 const HALF_COLUMN: usize = 5;
 /// Face layers around the cut cells in which columns are built: the curvature stencil's
@@ -70,7 +88,8 @@ const BOUNDARY: isize = -1;
 /// is liquid below along $d$, $2d+1$ liquid above.
 const RAYS: usize = 6;
 /// Values per ray in the column sums: $\sum\alpha L$, $\sum L$, $\alpha$ at the end,
-/// complete, and $\cot\theta$ of the wall it ended at (NaN if it did not).
+/// complete, and $\cot\theta$ of the wall it ended at (NaN if it did not, [`PINNED`] if
+/// the wall pins the contact line).
 const RAY_STATE: usize = 5;
 
 /// The column heights of every local cell ([`Heights::heights`]).
@@ -99,10 +118,22 @@ pub struct Heights {
     /// Per owned cell and `BOUNDARY` ray: the distance to the boundary face and the
     /// patch's $\cot\theta$ (contact angle; 0 for 90°).
     wall: Vec<[(f64, f64); RAYS]>,
+    /// Per owned cell near a wall that pins the contact line: where the line stands.
+    pins: Vec<Option<Pin>>,
     /// Whether any owned cell anywhere has a column (else nothing is computed).
     pub any: bool,
     /// Buffers kept from one call of [`Heights::heights`] to the next.
     scratch: RefCell<Scratch>,
+}
+
+/// Where a pinned contact line stands as seen from a cell: the offset of the wall from the
+/// cell's centre along the wall's normal axis, and along each other axis the offset to
+/// the line on the wall (NaN: none within a column's reach).
+#[derive(Debug, Clone, Copy)]
+struct Pin {
+    axis: usize,
+    wall: f64,
+    line: [f64; 3],
 }
 
 /// The ray states and a returned [`Columns`] of the last call, with the cells they were
@@ -121,8 +152,15 @@ struct Scratch {
 }
 
 impl Heights {
-    /// The neighbours along the axes of every owned cell (collective).
-    pub fn new(mesh: &Mesh, contact_slope: &[f64]) -> Heights {
+    /// The neighbours along the axes of every owned cell; with a wall that pins the
+    /// contact line ([`PINNED`]), where the line stands: where the initial level set
+    /// `initial` is zero on the wall (collective). A pinning patch must be a plane normal
+    /// to a coordinate axis.
+    pub fn new(
+        mesh: &Mesh,
+        contact_slope: &[f64],
+        initial: Option<&Expr>,
+    ) -> Result<Heights, String> {
         let n_local = mesh.n_local();
         let mut wall = vec![[(0.0, 0.0); RAYS]; mesh.n_owned];
         let mut next = vec![[NONE; RAYS]; mesh.n_owned];
@@ -170,14 +208,28 @@ impl Heights {
         }
         mesh.exchange(&mut length, 3);
         let any = mesh.sum_usize(count) > 0;
-        Heights {
+        let pins = if contact_slope.contains(&PINNED) {
+            let initial = initial.ok_or("a pinned contact line needs the initial level set")?;
+            pins(mesh, contact_slope, &length, initial)?
+        } else {
+            Vec::new()
+        };
+        Ok(Heights {
             next,
             step,
             length,
             wall,
+            pins,
             any,
             scratch: RefCell::default(),
-        }
+        })
+    }
+
+    /// The wall's offset and the pinned line's along axis `t` from owned cell `c`, if the
+    /// cell sees a pinned line along `t`.
+    fn pin(&self, c: usize, t: usize) -> Option<(f64, f64)> {
+        let p = self.pins.get(c).copied().flatten()?;
+        p.line[t].is_finite().then_some((p.wall, p.line[t]))
     }
 
     /// Whether owned cell `c` is a box of the column structure (faces aligned with all
@@ -318,7 +370,7 @@ impl Heights {
                 for (combo, wet, dry) in [(2 * d, 2 * d, 2 * d + 1), (2 * d + 1, 2 * d + 1, 2 * d)]
                 {
                     let (w, e) = (ray(c, wet, true), ray(c, dry, false));
-                    let on_wall = w[4].is_finite();
+                    let on_wall = !w[4].is_nan();
                     if !(w[3] > 0.5 && e[3] > 0.5 && e[2] <= END_TOLERANCE)
                         || !(w[2] >= 1.0 - END_TOLERANCE || on_wall)
                     {
@@ -423,8 +475,15 @@ impl Heights {
         // along the wall (the other lateral axis), n . n_w = -cos(theta) gives the slope
         // towards the wall cot(theta) sqrt(1 + h_o^2); the ghost is h + 2 g times it for
         // a face g away.
+        let lat = [(d + 1) % 3, (d + 2) % 3];
+        let slopes = [-n[lat[0]] / n[d], -n[lat[1]] / n[d]];
+        // A wall that pins the line gives no ghost (`EXTRAPOLATE`): the heights continue
+        // straight from the other side.
         let ghost = |r: usize, h: f64, other: f64| {
             let (gap, cot) = self.wall[c][r];
+            if cot == PINNED {
+                return (2.0 * gap, EXTRAPOLATE);
+            }
             (
                 2.0 * gap,
                 h + 2.0 * gap * below * cot * (1.0 + other * other).sqrt(),
@@ -437,14 +496,18 @@ impl Heights {
         // noise back into the ghost and drive currents: measured Ca 0.2 against 6e-3 on a
         // 3D sessile drop).
         let mut axes = [(0.0, 0.0, 0.0, 0.0); 2];
-        let lat = [(d + 1) % 3, (d + 2) % 3];
-        let slopes = [-n[lat[0]] / n[d], -n[lat[1]] / n[d]];
         for (i, &t) in lat.iter().enumerate() {
             let other = slopes[1 - i];
             let mut sides = [(0.0, 0.0); 2];
             for (j, out) in sides.iter_mut().enumerate() {
                 let r = 2 * t + j;
                 *out = match self.next[c][r] {
+                    // A wall that pins the line: the interface meets the wall where the
+                    // line stands.
+                    BOUNDARY if self.wall[c][r].1 == PINNED => (
+                        2.0 * self.wall[c][r].0,
+                        self.pin(c, d).map_or(EXTRAPOLATE, |(_, x)| 2.0 * x - h0),
+                    ),
                     BOUNDARY => ghost(r, h0, other),
                     NONE => return None,
                     _ => (self.step[c][r][t].abs(), side(r)),
@@ -455,6 +518,19 @@ impl Heights {
                     // contact angle, |grad h| = tan(theta), so the slope along this
                     // axis is sqrt(tan^2 - h_o^2) down.
                     let cot = cols.foot[c * RAYS + combo];
+                    if cot == PINNED {
+                        // Straight down to where the line stands on the wall (at least
+                        // a quarter of the step away: a column past the line is pushed
+                        // back).
+                        out.1 = match self.pin(c, t) {
+                            Some((wall, x)) if self.pins[c].is_some_and(|p| p.axis == d) => {
+                                let ahead = (x * sign(r)).max(0.25 * out.0);
+                                h0 + out.0 * (wall - h0) / ahead
+                            }
+                            _ => EXTRAPOLATE,
+                        };
+                        continue;
+                    }
                     if !(cot.is_finite() && cot != 0.0) {
                         return None;
                     }
@@ -466,6 +542,17 @@ impl Heights {
                 }
                 if out.1.is_nan() {
                     return None;
+                }
+            }
+            // A pinned line: the heights continue straight (no curvature along the
+            // axis in this cell) from the side that has a column.
+            for j in 0..2 {
+                if sides[j].1 == EXTRAPOLATE {
+                    let (a, ha) = sides[1 - j];
+                    if !ha.is_finite() {
+                        return None;
+                    }
+                    sides[j].1 = h0 + (h0 - ha) * sides[j].0 / a;
                 }
             }
             axes[i] = (sides[0].0, sides[1].0, sides[0].1, sides[1].1);
@@ -488,8 +575,9 @@ impl Heights {
                         lateral[q as usize * RAYS * RAYS + RAYS * r1 + combo] + self.step[c][r2][d]
                     }
                 };
-                if *v == f64::NEG_INFINITY {
-                    // A dry corner: bilinear from its two sides.
+                if *v == f64::NEG_INFINITY || *v == EXTRAPOLATE {
+                    // A dry corner, or one past a wall that pins the line: bilinear from
+                    // its two sides.
                     let s1 = if i == 0 { axes[0].2 } else { axes[0].3 };
                     let s2 = if j == 0 { axes[1].2 } else { axes[1].3 };
                     *v = s1 + s2 - h0;
@@ -506,6 +594,116 @@ impl Heights {
         let num = hxx * (1.0 + hy * hy) + hyy * (1.0 + hx * hx) - 2.0 * hxy * hx * hy;
         Some(sign * num / (1.0 + hx * hx + hy * hy).powf(1.5))
     }
+}
+
+/// The pinned lines' positions seen from every owned cell within [`BAND`] cells of a wall
+/// whose patch pins the line (collective): each such patch a plane normal to an axis
+/// (else an error naming it), the line where the level set `initial` changes sign on it,
+/// searched along each axis of the plane within `HALF_COLUMN + 1` cell lengths (the
+/// nearest sign change, to 1e-12 of a cell by bisection).
+fn pins(
+    mesh: &Mesh,
+    contact_slope: &[f64],
+    length: &[f64],
+    initial: &Expr,
+) -> Result<Vec<Option<Pin>>, String> {
+    let mut planes = Vec::new();
+    for (p, patch) in mesh.patches.iter().enumerate() {
+        if contact_slope[p] != PINNED {
+            continue;
+        }
+        // The patch's extent along each axis (over all ranks): a plane is flat along one.
+        let faces = patch.start..patch.start + patch.len;
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for f in faces.clone() {
+            for k in 0..3 {
+                lo[k] = lo[k].min(mesh.face_centre[f][k]);
+                hi[k] = hi[k].max(mesh.face_centre[f][k]);
+            }
+        }
+        let (lo, hi) = (lo.map(|x| -mesh.max(-x)), hi.map(|x| mesh.max(x)));
+        let size = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+        // Flat along k, and every face's normal along k (a one-cell slab's side walls are
+        // flat along the slab's thin axis too).
+        let plane = |k: usize| {
+            let aligned = faces.clone().all(|f| {
+                let n = mesh.face_area[f];
+                n[k].abs() > ALIGN * n.norm()
+            });
+            hi[k] - lo[k] <= 1e-9 * size && mesh.max(f64::from(u8::from(!aligned))) == 0.0
+        };
+        let Some(k) = (0..3).find(|&k| plane(k)) else {
+            return Err(format!(
+                "boundary.{}.contact_angle = \"pinned\": the patch is not a plane normal to \
+                 x, y or z (a pinned line's position is found on such a plane)",
+                patch.name
+            ));
+        };
+        planes.push((k, 0.5 * (lo[k] + hi[k])));
+    }
+    let mut out = vec![None; mesh.n_owned];
+    for (c, pin) in out.iter_mut().enumerate() {
+        let x = mesh.cell_centre[c];
+        for &(k, at) in &planes {
+            let lk = length[c * 3 + k];
+            let wall = at - x[k];
+            if !lk.is_finite() || wall.abs() > BAND as f64 * lk {
+                continue;
+            }
+            let mut p = x;
+            p[k] = at;
+            let mut line = [f64::NAN; 3];
+            for (t, l) in line.iter_mut().enumerate() {
+                let lt = length[c * 3 + t];
+                if t != k && lt.is_finite() {
+                    *l = sign_change(&|s| initial.eval(&(p + s * axis(t)), 0.0), lt);
+                }
+            }
+            if pin.is_none_or(|q: Pin| wall.abs() < q.wall.abs()) {
+                *pin = Some(Pin {
+                    axis: k,
+                    wall,
+                    line,
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The nearest zero of `f` within `HALF_COLUMN + 1` steps of `step` on either side of 0
+/// (NaN if `f` keeps its sign there), by quarter-step scanning and bisection.
+fn sign_change(f: &dyn Fn(f64) -> f64, step: f64) -> f64 {
+    let f0 = f(0.0);
+    if f0 == 0.0 {
+        return 0.0;
+    }
+    let h = 0.25 * step;
+    let n = 4 * (HALF_COLUMN + 1);
+    for i in 1..=n {
+        for dir in [1.0, -1.0] {
+            let (a, b) = (dir * (i - 1) as f64 * h, dir * i as f64 * h);
+            let (fa, fb) = (if i == 1 { f0 } else { f(a) }, f(b));
+            if fa * fb <= 0.0 {
+                let (mut a, mut b, mut fa) = (a, b, fa);
+                for _ in 0..60 {
+                    let m = 0.5 * (a + b);
+                    let fm = f(m);
+                    if fa * fm <= 0.0 {
+                        b = m;
+                    } else {
+                        (a, fa) = (m, fm);
+                    }
+                    if (b - a).abs() < 1e-12 * step {
+                        break;
+                    }
+                }
+                return 0.5 * (a + b);
+            }
+        }
+    }
+    f64::NAN
 }
 
 /// First and second derivatives at the middle of three heights `hm`, `h0`, `hp` at

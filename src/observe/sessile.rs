@@ -15,6 +15,12 @@
 //! same exact sums of $\alpha$ as the curvature uses. The wall's normal must be a
 //! coordinate axis and the mesh made of columns there (gmsh's transfinite blocks). A drop
 //! cut by symmetry planes (`fraction`, a quarter: 0.25) is measured as the whole.
+//!
+//! **Flow.** The liquid's mean radial velocity $\bar u_r = \sum\alpha V\,\mathbf u\cdot
+//! \hat{\mathbf r}/\sum\alpha V$, $\hat{\mathbf r}$ the direction from the axis through
+//! `origin` along the wall's normal (in a slab: from its mid-plane): positive when the
+//! liquid moves towards the contact line, as the flow of an evaporating drop on a pinned
+//! line does (Deegan et al. 1997's coffee-ring flow).
 
 use crate::case::Sessile;
 use crate::fields::ScalarField;
@@ -28,15 +34,26 @@ pub struct Shape {
     pub height: f64,
     /// Contact radius (half-width in a slab) [m].
     pub radius: f64,
-    /// $H$ of the equilibrium cap of the same volume.
-    pub height_exact: f64,
-    /// $r$ of the equilibrium cap.
-    pub radius_exact: f64,
+    /// $H$ and $r$ of the equilibrium cap of the same volume (with a reference angle).
+    pub cap: Option<(f64, f64)>,
+    /// The whole drop's volume [m³].
+    pub volume: f64,
+    /// The liquid's mean radial velocity (outward positive) [m/s].
+    pub radial_velocity: f64,
+    /// The radius of the liquid's section in the cell layer on the wall, $r_0$ [m] (a
+    /// pinned line keeps it).
+    pub wall_radius: f64,
 }
 
 impl Sessile {
     /// The drop's height and contact radius now, and the cap's (collective).
-    pub fn measure(&self, mesh: &Mesh, alpha: &ScalarField, curvature: &Curvature) -> Shape {
+    pub fn measure(
+        &self,
+        mesh: &Mesh,
+        alpha: &ScalarField,
+        u: &[crate::mesh::Vec3],
+        curvature: &Curvature,
+    ) -> Shape {
         let d = self.axis;
         let dist = |c: usize| self.sign * (mesh.cell_centre[c][d] - self.origin[d]);
         // The first layer's thickness: twice its centres' distance from the wall.
@@ -45,10 +62,20 @@ impl Sessile {
             .filter(|&s| s > 0.0)
             .fold(f64::INFINITY, f64::min);
         let delta = -2.0 * mesh.max(-nearest);
-        let (mut q, mut volume) = ([0.0; 2], 0.0);
+        let thickness = slab_thickness(mesh, d);
+        let thin = slab_axis(mesh).map(|(k, _)| k);
+        let (mut q, mut volume, mut flow) = ([0.0; 2], 0.0, 0.0);
         for c in 0..mesh.n_owned {
             let v = alpha.values[c] * mesh.cell_volume[c];
             volume += v;
+            let mut radial = mesh.cell_centre[c] - self.origin;
+            radial[d] = 0.0;
+            if let Some(k) = thin {
+                radial[k] = 0.0;
+            }
+            if radial.norm() > 0.0 {
+                flow += v * u[c].dot(&radial) / radial.norm();
+            }
             let s = dist(c);
             if s > 0.0 && s < 2.0 * delta {
                 q[usize::from(s > delta)] += v / delta;
@@ -58,24 +85,31 @@ impl Sessile {
             mesh.sum(q[0]) / self.fraction,
             mesh.sum(q[1]) / self.fraction,
         ];
+        let radial_velocity = mesh.sum(flow) / mesh.sum(volume).max(1e-300);
         let volume = mesh.sum(volume) / self.fraction;
-        let thickness = slab_thickness(mesh, d);
         let section = |q: f64| match thickness {
             Some(t) => q / (2.0 * t),
             None => (q / std::f64::consts::PI).sqrt(),
         };
         let radius = 1.5 * section(q[0]) - 0.5 * section(q[1]);
         let height = curvature.apex(mesh, alpha, d, self.sign) - self.sign * self.origin[d];
-        let (c, s, th) = (self.angle.cos(), self.angle.sin(), self.angle);
-        let r_cap = match thickness {
-            Some(t) => (volume / t / (th - s * c)).sqrt(),
-            None => (3.0 * volume / (std::f64::consts::PI * (2.0 + c) * (1.0 - c).powi(2))).cbrt(),
-        };
+        let cap = self.angle.map(|th| {
+            let (c, s) = (th.cos(), th.sin());
+            let r_cap = match thickness {
+                Some(t) => (volume / t / (th - s * c)).sqrt(),
+                None => {
+                    (3.0 * volume / (std::f64::consts::PI * (2.0 + c) * (1.0 - c).powi(2))).cbrt()
+                }
+            };
+            (r_cap * (1.0 - c), r_cap * s)
+        });
         Shape {
             height,
             radius,
-            height_exact: r_cap * (1.0 - c),
-            radius_exact: r_cap * s,
+            cap,
+            volume,
+            radial_velocity,
+            wall_radius: section(q[0]),
         }
     }
 }
@@ -113,7 +147,7 @@ const SESSILE_EVERY: usize = 20;
 /// (`sessile.csv`), and its final shape against the cap.
 pub struct SessileObserver {
     sessile: Sessile,
-    history: Vec<[f64; 3]>,
+    history: Vec<[f64; 6]>,
 }
 
 impl SessileObserver {
@@ -128,8 +162,18 @@ impl SessileObserver {
 
     fn measure(&mut self, mesh: Option<&Mesh>, fx: &crate::step::Effects, t: f64) -> Option<Shape> {
         let (mesh, fs, st) = (mesh?, fx.free_surface.as_ref()?, fx.tension.as_ref()?);
-        let shape = self.sessile.measure(mesh, &fs.alpha, &st.curvature);
-        self.history.push([t, shape.height, shape.radius]);
+        let flow = fx.flow.as_ref()?;
+        let shape = self
+            .sessile
+            .measure(mesh, &fs.alpha, &flow.u.values, &st.curvature);
+        self.history.push([
+            t,
+            shape.height,
+            shape.radius,
+            shape.volume,
+            shape.radial_velocity,
+            shape.wall_radius,
+        ]);
         Some(shape)
     }
 }
@@ -157,22 +201,28 @@ impl super::Observer for SessileObserver {
         if rank == 0 {
             super::write_csv(
                 &out.join("sessile.csv"),
-                "# sessile drop: cap height H and contact radius r (half-width in a slab) [m]\nt,H,r",
+                "# sessile drop: cap height H and contact radius r (half-width in a slab) [m], the \
+                 whole drop's volume V [m3], the liquid's mean radial velocity u_r (outward \
+                 positive) [m/s], the radius of the liquid in the cell layer on the wall r_0 [m]\n\
+                 t,H,r,V,u_r,r_0",
                 &self.history,
             )?;
         }
-        let eh = (shape.height - shape.height_exact).abs() / shape.height_exact;
-        let er = (shape.radius - shape.radius_exact).abs() / shape.radius_exact;
         metrics.insert("sessile_height".to_string(), shape.height);
         metrics.insert("sessile_radius".to_string(), shape.radius);
-        metrics.insert("sessile_height_exact".to_string(), shape.height_exact);
-        metrics.insert("sessile_radius_exact".to_string(), shape.radius_exact);
-        metrics.insert("sessile_height_error".to_string(), eh);
-        metrics.insert("sessile_radius_error".to_string(), er);
-        metrics.insert(
-            "sessile_pass".to_string(),
-            f64::from(u8::from(eh <= se.tolerance && er <= se.tolerance)),
-        );
+        metrics.insert("sessile_radial_velocity".to_string(), shape.radial_velocity);
+        if let Some((h, r)) = shape.cap {
+            let eh = (shape.height - h).abs() / h;
+            let er = (shape.radius - r).abs() / r;
+            metrics.insert("sessile_height_exact".to_string(), h);
+            metrics.insert("sessile_radius_exact".to_string(), r);
+            metrics.insert("sessile_height_error".to_string(), eh);
+            metrics.insert("sessile_radius_error".to_string(), er);
+            metrics.insert(
+                "sessile_pass".to_string(),
+                f64::from(u8::from(eh <= se.tolerance && er <= se.tolerance)),
+            );
+        }
         Ok(())
     }
 }
