@@ -123,9 +123,15 @@ fn validation_section(out: &mut String, file: &str, v: &Validation) {
     out.push_str("|---|---|---|---|---|---|---|\n");
     for r in &v.rows {
         let error = r.error.unwrap_or(f64::NAN);
+        // Errors are relative unless the label says they are absolute or in degrees.
+        let show = if r.label.contains("(absolute") || r.label.contains("(deg") {
+            num
+        } else {
+            pct
+        };
         let (tol, result) = match r.tolerance {
-            Some(t) if error <= t => (pct(t), "pass"),
-            Some(t) => (pct(t), "**fail**"),
+            Some(t) if error <= t => (show(t), "pass"),
+            Some(t) => (show(t), "**fail**"),
             None => ("—".into(), "reported"),
         };
         let wall = if r.wall_s > 0.0 {
@@ -140,7 +146,7 @@ fn validation_section(out: &mut String, file: &str, v: &Validation) {
             num(r.value),
             num(r.reference.unwrap_or(f64::NAN)),
             if r.reference.is_some() {
-                pct(error)
+                show(error)
             } else {
                 "—".into()
             },
