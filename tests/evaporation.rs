@@ -480,3 +480,106 @@ fn a_sessile_drop_evaporates_at_popovs_rate() {
         "rate {rate} against {exact}"
     );
 }
+
+/// Goal: the pinned-drop law the validation compares with (Popov's rate on a constant
+/// contact radius, integrated) reproduces evap_sessile_ccr_history.csv's theta(tau) for
+/// 45 and 90 degrees within 0.01 degrees, Popov's f of evap_sessile_total_rate.csv to 1e-6.
+#[test]
+fn the_pinned_drop_law_matches_the_reference_history() {
+    use meniscus::validate::evaporation::{pinned_law, popov_f};
+    let reference = root().join("../shared/reference");
+    let text = std::fs::read_to_string(reference.join("evap_sessile_total_rate.csv")).unwrap();
+    for l in text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("theta"))
+    {
+        let c: Vec<f64> = l.split(',').take(2).map(|x| x.parse().unwrap()).collect();
+        let f = popov_f(c[0].to_radians());
+        assert!(
+            (f - c[1]).abs() <= 1e-6 * c[1],
+            "f({} deg) = {f} against {}",
+            c[0],
+            c[1]
+        );
+    }
+    let text = std::fs::read_to_string(reference.join("evap_sessile_ccr_history.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("theta0"))
+        .map(|l| l.split(',').map(|x| x.trim().parse().unwrap()).collect())
+        .collect();
+    for theta0 in [45.0, 90.0] {
+        let mine: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] == theta0).collect();
+        assert!(mine.len() > 5, "{theta0} deg: {} rows", mine.len());
+        let taus: Vec<f64> = mine.iter().map(|r| r[2]).collect();
+        let law = pinned_law(f64::to_radians(theta0), f64::INFINITY, &taus);
+        for (r, th) in mine.iter().zip(law) {
+            let e = (th.to_degrees() - r[1]).abs();
+            assert!(
+                e <= 0.01,
+                "{theta0} deg at tau {}: {} against {}",
+                r[2],
+                th.to_degrees(),
+                r[1]
+            );
+        }
+    }
+}
+
+/// Goal: a hemispherical drop with surface tension on a pinned contact line (6 cells per
+/// radius, to tau = 0.041) evaporates at constant contact radius: the contact radius of the
+/// cap through the wall layer's wetted section holds within 2 % of R, the angle of the cap of its volume follows the
+/// pinned law (Popov's rate, the box as a sphere of 26.43) within 1 degree, the liquid
+/// moves out towards the line (the coffee-ring flow), conserving
+/// (`meniscus validate evaporation` runs 90 degrees at 8 and 45 at 12 cells per radius).
+#[test]
+fn a_pinned_drop_evaporates_at_constant_contact_radius() {
+    use meniscus::validate::evaporation::{cap_angle, pinned_law, wall_layer_radius};
+    let d = tmpdir("evap_pinned");
+    let case = edited("cases/evaporation/pinned90.toml", &d, "p90.toml", |t| {
+        t.replace("end_time = 9.3", "end_time = 2.0")
+    });
+    let out = d.join("out");
+    let s = run_case(&case, "N=6", 1, &out);
+    let b = metric(&s, "evaporation_mass_balance_error");
+    assert!(b <= 1e-10, "liquid lost vs vapour produced: {b}");
+    assert!(metric(&s, "volume_drift") <= 1e-10);
+    // Known, open (issue 26's note): with the liquid moving, the transport overshoots 1 by
+    // 9e-9 here (1.9e-8 on the 8-cell run; the static-liquid cases stay within 1e-9).
+    let (lo, hi) = (metric(&s, "alpha_min"), metric(&s, "alpha_max"));
+    assert!(lo >= -1e-9 && hi <= 1.0 + 1e-7, "alpha in [{lo}, {hi}]");
+    assert_finite_metrics(&s);
+    let text = std::fs::read_to_string(out.join("sessile.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('t'))
+        .map(|l| l.split(',').map(|x| x.trim().parse().unwrap()).collect())
+        .collect();
+    assert!(rows.len() > 5, "{} samples", rows.len());
+    // tau / t = D rho_g ln(1 + B_M) / rho_l, B_M = 0.05 / 0.95.
+    let scale = (1.0_f64 + 0.05 / 0.95).ln() / 2.5;
+    let taus: Vec<f64> = rows.iter().map(|r| r[0] * scale).collect();
+    let law = pinned_law(f64::to_radians(90.0), 26.43, &taus);
+    for (r, th) in rows.iter().zip(law) {
+        let from_volume = cap_angle(r[3] / std::f64::consts::PI);
+        let e = (from_volume - th).abs().to_degrees();
+        assert!(
+            e <= 1.0,
+            "t = {}: {} deg against {}",
+            r[0],
+            from_volume.to_degrees(),
+            th.to_degrees()
+        );
+        // The line where the cap of that angle through the wall layer's section meets
+        // the wall: at R = 1.
+        let line = wall_layer_radius(r[5], from_volume, 1.0 / 6.0);
+        assert!(
+            (line - 1.0).abs() <= 0.02,
+            "t = {}: contact line at {line}",
+            r[0]
+        );
+    }
+    // The liquid's mean radial velocity, averaged over the samples after the start.
+    let u_r = rows[1..].iter().map(|r| r[4]).sum::<f64>() / (rows.len() - 1) as f64;
+    assert!(u_r > 0.0, "the liquid's mean radial velocity {u_r}");
+}

@@ -11,12 +11,15 @@ use crate::flow::Flow;
 use crate::mesh::Mesh;
 use crate::step::Effects;
 
-/// The capillary number $Ca = \mu_l\max|\mathbf u|/\sigma$ every step (`capillary.csv`)
-/// and, at the end, the pressure jump and mean curvature of the interface; with
-/// `free_surface.exact_curvature` a static interface: its spurious velocity and errors.
+/// The capillary number $Ca = \mu_l\max|\mathbf u|/\sigma$ every step (`capillary.csv`),
+/// and the liquid's own ($\max$ over the cells with $\alpha \ge \tfrac12$: the currents in
+/// a drop whose gas moves, e.g. away from an evaporating interface); at the end the
+/// pressure jump and mean curvature of the interface; with `free_surface.exact_curvature`
+/// a static interface: its spurious velocity and errors.
 pub struct CapillaryObserver {
     exact_curvature: Option<f64>,
     history: Vec<(f64, f64)>,
+    liquid_max: f64,
 }
 
 impl CapillaryObserver {
@@ -27,6 +30,7 @@ impl CapillaryObserver {
         Some(CapillaryObserver {
             exact_curvature: fs.exact_curvature,
             history: Vec::new(),
+            liquid_max: 0.0,
         })
     }
 }
@@ -42,6 +46,11 @@ impl Observer for CapillaryObserver {
             let mu_l = fs.phases.map_or(flow.settings.viscosity, |p| p.mu_l);
             self.history
                 .push((t, mu_l * flow.max_speed(mesh) / st.sigma));
+            let liquid = (0..mesh.n_owned)
+                .filter(|&c| fs.alpha.values[c] >= 0.5)
+                .map(|c| flow.u.values[c].norm())
+                .fold(0.0, f64::max);
+            self.liquid_max = self.liquid_max.max(mu_l * mesh.max(liquid) / st.sigma);
         }
     }
 
@@ -63,6 +72,7 @@ impl Observer for CapillaryObserver {
         let ca_max = self.history.iter().map(|h| h.1).fold(0.0, f64::max);
         metrics.insert("capillary_number".to_string(), ca_end);
         metrics.insert("capillary_number_max".to_string(), ca_max);
+        metrics.insert("capillary_number_liquid_max".to_string(), self.liquid_max);
         let (jump, k_mean, k_err) =
             laplace_check(mesh, flow, &fs.alpha, &st.kappa, self.exact_curvature);
         metrics.insert("pressure_jump".to_string(), jump);

@@ -29,9 +29,20 @@
 //!   sphere of 26.43, $C = Rf/2$), 3 %; 90° at 6, 45° at 6 (reported: the contact line's
 //!   singular flux needs more) and 8 cells per contact radius (`--quick`: 90° at 4).
 //!
+//! - the vapour mode on drops with surface tension on a pinned contact line
+//!   (`cases/evaporation/pinned90.toml` at 8, `pinned45.toml` at 12 cells per radius;
+//!   `--quick`: 90° at 6 to t = 2) against the constant-contact-radius history of
+//!   `../shared/reference/evap_sessile_ccr_history.csv`: Popov's $f(\theta)$ from his
+//!   integral against `evap_sessile_total_rate.csv` (1e-6), the law integrated against
+//!   the history (0.01°); from the run's `sessile.csv`, the angle of the cap of the drop's
+//!   volume on $R$ against the law in the box (1°), $V/V_0$ (0.02 absolute), the contact
+//!   line through the wall layer's section (2 % of $R$), the liquid's mean radial velocity
+//!   over the run outward (the coffee-ring flow); the apex's angle and the evaporation
+//!   stage's share of the step reported.
+//!
 //! Every row carries its wall time; `evaporation.png` plots the sphere's error against
 //! the cells per radius, `evaporation_vapour.png` the planar layer's errors against the
-//! cells per unit length.
+//! cells per unit length, `evaporation_pinned.png` the pinned drops' angle against τ.
 
 use std::path::Path;
 use std::time::Instant;
@@ -65,7 +76,18 @@ fn run(
         progress: Progress::Quiet,
     };
     let s = crate::simulation::run(&c, comm, &opts).map_err(|e| format!("{tag}: {e}"))?;
-    Ok((s.metrics, s.wall_s, s.cells))
+    let mut metrics = s.metrics;
+    // The evaporation stage's share of the steps' time (setup, mesh and output left out).
+    let steps: f64 = s
+        .timings
+        .iter()
+        .filter(|(k, _)| !matches!(k.as_str(), "setup" | "mesh" | "output"))
+        .map(|(_, v)| v)
+        .sum();
+    if let Some(e) = s.timings.get("evaporation") {
+        metrics.insert("evaporation_stage_share".into(), e / steps.max(1e-300));
+    }
+    Ok((metrics, s.wall_s, s.cells))
 }
 
 fn get(m: &crate::effect::Metrics, k: &str, what: &str) -> Result<f64, String> {
@@ -382,7 +404,169 @@ pub fn run_validation(
             wall,
         ));
     }
+    // Pinned drops: theta(tau) and V(tau) against the constant-contact-radius history.
+    let mut f_error = 0.0_f64;
+    for r in &popov {
+        f_error = f_error.max((popov_f(r[0].to_radians()) - r[1]).abs() / r[1]);
+    }
+    rows.push(Row {
+        label: "Popov's f(theta) as implemented vs evap_sessile_total_rate.csv (relative)".into(),
+        value: f_error,
+        reference: 0.0,
+        error: f_error,
+        tolerance: 1e-6,
+        wall_s: 0.0,
+    });
+    let history = table(
+        &reference,
+        "evap_sessile_ccr_history.csv",
+        None,
+        &["theta0_deg", "theta_deg", "tau", "V_over_V0"],
+    )?;
+    let mut law_error = 0.0_f64;
+    for theta0 in [45.0, 90.0] {
+        let rows: Vec<&Vec<f64>> = history.iter().filter(|r| r[0] == theta0).collect();
+        let taus: Vec<f64> = rows.iter().map(|r| r[2]).collect();
+        let law = pinned_law(theta0.to_radians(), f64::INFINITY, &taus);
+        for (r, th) in rows.iter().zip(law) {
+            law_error = law_error.max((th.to_degrees() - r[1]).abs());
+        }
+    }
+    rows.push(Row {
+        label: "pinned-drop law as implemented vs evap_sessile_ccr_history.csv (theta, deg)".into(),
+        value: law_error,
+        reference: 0.0,
+        error: law_error,
+        tolerance: 0.01,
+        wall_s: 0.0,
+    });
+    let runs: &[(u32, u32)] = if quick {
+        &[(90, 6)]
+    } else {
+        &[(90, 8), (45, 12)]
+    };
+    let mut pinned_series = Vec::new();
+    for &(theta0, n) in runs {
+        let case = Case::load(&cases.join(format!("evaporation/pinned{theta0}.toml")))
+            .map_err(|e| e.to_string())?;
+        let tag = format!("pinned{theta0}-N{n}");
+        let end = quick.then_some(2.0);
+        let (m, wall, cells) = run(&case, n, end, out, &tag, comm)?;
+        let scale = pinned_time_scale(&case)?;
+        // Rank 0 wrote it.
+        mpi::collective::CommunicatorCollectives::barrier(comm);
+        let samples = sessile_history(&out.join(&tag).join("sessile.csv"))?;
+        if samples.len() < 2 {
+            return Err(format!("{tag}: sessile.csv has {} samples", samples.len()));
+        }
+        let v0 = std::f64::consts::PI * cap_volume(theta0 as f64);
+        let taus: Vec<f64> = samples.iter().map(|s| s[0] * scale).collect();
+        let law = pinned_law((theta0 as f64).to_radians(), 26.43, &taus);
+        let (mut e_theta, mut e_apex, mut e_volume, mut e_radius) =
+            (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
+        let mut run_curve = Vec::new();
+        let mut law_curve = Vec::new();
+        // The wall layer's thickness (cubes of R/N there).
+        let delta = 1.0 / n as f64;
+        for (s, &th) in samples.iter().zip(&law) {
+            let (tau, h, r, v) = (s[0] * scale, s[1], s[2], s[3]);
+            // The cap of the drop's volume on the contact radius R = 1, and the one of its
+            // apex height on its extrapolated contact radius.
+            let from_volume = cap_angle(v / std::f64::consts::PI);
+            e_theta = e_theta.max((from_volume - th).abs().to_degrees());
+            e_apex = e_apex.max((2.0 * (h / r).atan() - th).abs().to_degrees());
+            let v_law = std::f64::consts::PI * cap_volume(th.to_degrees());
+            e_volume = e_volume.max((v - v_law).abs() / v0);
+            e_radius = e_radius.max((wall_layer_radius(s[5], from_volume, delta) - 1.0).abs());
+            run_curve.push((tau, from_volume.to_degrees()));
+            law_curve.push((tau, th.to_degrees()));
+        }
+        let until = taus.last().copied().unwrap_or(0.0);
+        let last = law.last().copied().unwrap_or(f64::NAN).to_degrees();
+        let what = format!(
+            "pinned {theta0} deg, {n} cells/R ({cells} cells), to tau = {until:.3} ({last:.0} deg)"
+        );
+        rows.push(Row {
+            label: format!("{what}: largest |theta - theta_law| (deg; the cap of V on R)"),
+            value: e_theta,
+            reference: 0.0,
+            error: e_theta,
+            tolerance: 1.0,
+            wall_s: wall,
+        });
+        rows.push(Row {
+            label: format!(
+                "{what}: largest |theta - theta_law| (deg; the cap of the apex height H on the \
+                 extrapolated contact radius r, 2 atan(H/r): the shape, reported)"
+            ),
+            value: e_apex,
+            reference: 0.0,
+            error: e_apex,
+            tolerance: f64::INFINITY,
+            wall_s: 0.0,
+        });
+        rows.push(Row {
+            label: format!("{what}: largest |V - V_law| / V0 (absolute)"),
+            value: e_volume,
+            reference: 0.0,
+            error: e_volume,
+            tolerance: 0.02,
+            wall_s: 0.0,
+        });
+        rows.push(Row {
+            label: format!(
+                "{what}: largest |r_line - R| / R, r_line the contact radius of the cap of \
+                 V's angle through the wall layer's wetted radius (pinned)"
+            ),
+            value: e_radius,
+            reference: 0.0,
+            error: e_radius,
+            tolerance: 0.02,
+            wall_s: 0.0,
+        });
+        // The coffee-ring flow: the liquid moves out towards the pinned line (its mean
+        // radial velocity averaged over the samples after the start; the spurious
+        // currents' noise is of its size at these resolutions).
+        let u_r = samples[1..].iter().map(|s| s[4]).sum::<f64>() / (samples.len() - 1) as f64;
+        rows.push(Row {
+            label: format!(
+                "{what}: the liquid's mean radial velocity, averaged over the run (outward > \
+                 0; error 1 if not)"
+            ),
+            value: u_r,
+            reference: 0.0,
+            error: if u_r > 0.0 { 0.0 } else { 1.0 },
+            tolerance: 0.5,
+            wall_s: 0.0,
+        });
+        let share = get(&m, "evaporation_stage_share", "pinned drop")?;
+        rows.push(Row {
+            label: format!("{what}: the evaporation stage's share of the step (reported)"),
+            value: share,
+            reference: 0.0,
+            error: share,
+            tolerance: f64::INFINITY,
+            wall_s: 0.0,
+        });
+        pinned_series.push((
+            format!("meniscus, {theta0} deg, {n} cells/R"),
+            run_curve,
+            true,
+        ));
+        pinned_series.push((
+            format!("Popov CCR law in the box, {theta0} deg"),
+            law_curve,
+            false,
+        ));
+    }
     let plot = if rank == 0 {
+        crate::io::plot::plot_lines(
+            &out.join("evaporation_pinned.png"),
+            "pinned sessile drops: contact angle against tau = t D dc / (rho_l R^2)",
+            "tau",
+            "contact angle [deg]",
+            &pinned_series,
+        )?;
         crate::io::plot::plot_xy(
             &out.join("evaporation_d2.png"),
             "evaporating sphere (d2 law, Stefan flow): largest error of R^2 / R0^2",
@@ -428,7 +612,8 @@ pub fn run_validation(
                        evap_arnold_1d_planar.csv (planar layer with Stefan flow, rho_l/rho_g \
                        10, B_M 1) on a ladder and evap_quasisteady_sphere.csv (a drop by the \
                        d2 law, rho_l/rho_g 100) and evap_sessile_total_rate.csv (Popov's rate \
-                       of sessile drops at 45 and 90 deg)"
+                       of sessile drops at 45 and 90 deg), evap_sessile_ccr_history.csv (the \
+                       contact angle and volume of pinned drops evaporating, 90 and 45 deg)"
         .to_string();
     finish(
         "evaporation",
@@ -436,6 +621,155 @@ pub fn run_validation(
         (description, rows, plot) as Outcome,
         (rank == 0).then_some(out),
     )
+}
+
+/// The contact radius $R$ of the cap of angle `theta` [rad] whose section, averaged (as
+/// an area) over the cell layer of thickness `delta` on the wall, has the radius `r0`
+/// (the sessile observer's $r_0$): with $R_s = R/\sin\theta$ and the sphere's centre
+/// $R_s\cos\theta$ below the wall, $r_0^2 = R^2 - R\,\delta\cot\theta - \delta^2/3$.
+pub fn wall_layer_radius(r0: f64, theta: f64, delta: f64) -> f64 {
+    let b = delta / theta.tan();
+    0.5 * (b + (b * b + 4.0 * (r0 * r0 + delta * delta / 3.0)).sqrt())
+}
+
+/// $V/R^3$ over $\pi$ of a spherical cap of contact radius $R$ and angle `theta` [deg]:
+/// $(1-\cos\theta)^2(2+\cos\theta)/(3\sin^3\theta)$.
+pub fn cap_volume(theta: f64) -> f64 {
+    let (c, s) = (theta.to_radians().cos(), theta.to_radians().sin());
+    (1.0 - c).powi(2) * (2.0 + c) / (3.0 * s.powi(3))
+}
+
+/// The angle [rad] of the cap of [`cap_volume`] `g` (it grows with the angle), by
+/// bisection.
+pub fn cap_angle(g: f64) -> f64 {
+    let (mut a, mut b) = (1e-9_f64, std::f64::consts::PI - 1e-9);
+    for _ in 0..100 {
+        let m = 0.5 * (a + b);
+        if cap_volume(m.to_degrees()) < g {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// Popov's (2005) total-rate factor of a sessile cap of angle `theta` [rad] (the rate
+/// $\pi RD\Delta c f(\theta)$):
+/// $$ f(\theta) = \frac{\sin\theta}{1+\cos\theta} + 4\int_0^\infty
+///    \frac{1+\cosh 2\theta\tau}{\sinh 2\pi\tau}\tanh((\pi-\theta)\tau)\,d\tau, $$
+/// the integrand written without overflow, by Simpson's rule on 4000 intervals to where it
+/// has fallen by $e^{-80}$.
+pub fn popov_f(theta: f64) -> f64 {
+    use std::f64::consts::PI;
+    let a = PI - theta;
+    let g = |t: f64| {
+        if t == 0.0 {
+            return a / PI;
+        }
+        // (1 + cosh 2 theta t)/sinh 2 pi t, numerator and denominator times 2 e^(-2 pi t).
+        let e = (-2.0 * PI * t).exp();
+        let num = 2.0 * e + (2.0 * (theta - PI) * t).exp() + (-2.0 * (theta + PI) * t).exp();
+        num / (1.0 - e * e) * (a * t).tanh()
+    };
+    let n = 4000;
+    let h = 40.0 / a.max(1e-3) / n as f64;
+    let sum: f64 = (0..=n)
+        .map(|k| {
+            let w = if k == 0 || k == n {
+                1.0
+            } else if k % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            w * g(k as f64 * h)
+        })
+        .sum();
+    theta.sin() / (1.0 + theta.cos()) + 4.0 * sum * h / 3.0
+}
+
+/// The angle [rad] at each of `taus` (ascending) of a cap of contact radius 1 and initial
+/// angle `theta0` on a pinned line, evaporating at Popov's rate $\pi RD\Delta c f(\theta)$
+/// ([`popov_f`]) in a gas that acts as a sphere of radius `r_inf` (infinite: unbounded):
+/// with $dV/d\theta = \pi R^3/(1+\cos\theta)^2$ and the rate raised by $1/(1 - C/R_\infty)$,
+/// $C = Rf/2$ the cap's capacitance,
+/// $$ \frac{d\theta}{d\tau} = -\frac{f(\theta)(1+\cos\theta)^2}{1 - f(\theta)/(2R_\infty)}; $$
+/// $f$ tabulated every 0.1° up to `theta0` and linear between; RK4 in steps of at most
+/// 1e-4.
+pub fn pinned_law(theta0: f64, r_inf: f64, taus: &[f64]) -> Vec<f64> {
+    let step = 0.1_f64.to_radians();
+    let n = (theta0 / step).ceil() as usize + 1;
+    let table: Vec<f64> = (0..=n).map(|k| popov_f(k as f64 * step)).collect();
+    let f = |th: f64| {
+        let x = (th.max(0.0) / step).min(n as f64 - 1e-9);
+        let k = x as usize;
+        table[k] + (table[k + 1] - table[k]) * (x - k as f64)
+    };
+    let rhs = |th: f64| {
+        let fth = f(th);
+        -fth * (1.0 + th.cos()).powi(2) / (1.0 - 0.5 * fth / r_inf)
+    };
+    let (mut tau, mut th) = (0.0, theta0);
+    taus.iter()
+        .map(|&target| {
+            while tau < target {
+                let h = (target - tau).min(1e-4);
+                let k1 = rhs(th);
+                let k2 = rhs(th + 0.5 * h * k1);
+                let k3 = rhs(th + 0.5 * h * k2);
+                let k4 = rhs(th + h * k3);
+                th += h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0;
+                tau += h;
+            }
+            th
+        })
+        .collect()
+}
+
+/// $\tau/t = D\,\Delta c/(\rho_lR^2)$ of a pinned-drop case (R = 1, far field 0): $\Delta c =
+/// \rho_g\ln(1 + B_M)$ with Stefan flow, $B_M = Y^\Gamma/(1 - Y^\Gamma)$.
+fn pinned_time_scale(case: &Case) -> Result<f64, String> {
+    let v = case
+        .file
+        .evaporation
+        .as_ref()
+        .and_then(|e| e.vapour.as_ref())
+        .ok_or("a pinned-drop case needs [evaporation.vapour]")?;
+    let y = v
+        .interface_mass_fraction
+        .ok_or("a pinned-drop case needs interface_mass_fraction")?;
+    let rho_l = case.flow.as_ref().ok_or("no [flow]")?.density;
+    let rho_g = *case
+        .file
+        .free_surface
+        .as_ref()
+        .and_then(|f| f.gas.as_ref())
+        .ok_or("no [free_surface.gas]")?
+        .density
+        .get_ref();
+    let dc = if v.stefan_flow {
+        rho_g * (1.0 + y / (1.0 - y)).ln()
+    } else {
+        rho_g * y
+    };
+    Ok(*v.diffusivity.get_ref() * dc / rho_l)
+}
+
+/// The rows (t, H, r, V, u_r, r_0) of a run's `sessile.csv`.
+fn sessile_history(path: &Path) -> Result<Vec<Vec<f64>>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('t'))
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.trim().parse::<f64>())
+                .collect::<Result<Vec<f64>, _>>()
+                .ok()
+                .filter(|r| r.len() == 6)
+                .ok_or_else(|| format!("{}: bad row `{l}`", path.display()))
+        })
+        .collect()
 }
 
 /// $u_0 = \dot m''(1/\rho_g - 1/\rho_l)$ of the film case.
