@@ -28,6 +28,22 @@ fn assert_conservative(s: &serde_json::Value) {
     );
 }
 
+/// The first `columns` numbers of every data row of a CSV (`#` lines and the header
+/// skipped).
+fn csv_rows(path: &std::path::Path, columns: usize) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    text.lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .take(columns)
+                .map(|x| x.trim().parse().unwrap())
+                .collect()
+        })
+        .collect()
+}
+
 /// Every metric of the run finite.
 fn assert_finite_metrics(s: &serde_json::Value) {
     for (k, v) in s["metrics"].as_object().unwrap() {
@@ -488,12 +504,7 @@ fn a_sessile_drop_evaporates_at_popovs_rate() {
 fn the_pinned_drop_law_matches_the_reference_history() {
     use meniscus::validate::evaporation::{pinned_law, popov_f};
     let reference = root().join("../shared/reference");
-    let text = std::fs::read_to_string(reference.join("evap_sessile_total_rate.csv")).unwrap();
-    for l in text
-        .lines()
-        .filter(|l| !l.starts_with('#') && !l.starts_with("theta"))
-    {
-        let c: Vec<f64> = l.split(',').take(2).map(|x| x.parse().unwrap()).collect();
+    for c in csv_rows(&reference.join("evap_sessile_total_rate.csv"), 2) {
         let f = popov_f(c[0].to_radians());
         assert!(
             (f - c[1]).abs() <= 1e-6 * c[1],
@@ -502,12 +513,7 @@ fn the_pinned_drop_law_matches_the_reference_history() {
             c[1]
         );
     }
-    let text = std::fs::read_to_string(reference.join("evap_sessile_ccr_history.csv")).unwrap();
-    let rows: Vec<Vec<f64>> = text
-        .lines()
-        .filter(|l| !l.starts_with('#') && !l.starts_with("theta0"))
-        .map(|l| l.split(',').map(|x| x.trim().parse().unwrap()).collect())
-        .collect();
+    let rows = csv_rows(&reference.join("evap_sessile_ccr_history.csv"), 6);
     for theta0 in [45.0, 90.0] {
         let mine: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] == theta0).collect();
         assert!(mine.len() > 5, "{theta0} deg: {} rows", mine.len());
@@ -549,12 +555,7 @@ fn a_pinned_drop_evaporates_at_constant_contact_radius() {
     let (lo, hi) = (metric(&s, "alpha_min"), metric(&s, "alpha_max"));
     assert!(lo >= -1e-9 && hi <= 1.0 + 1e-7, "alpha in [{lo}, {hi}]");
     assert_finite_metrics(&s);
-    let text = std::fs::read_to_string(out.join("sessile.csv")).unwrap();
-    let rows: Vec<Vec<f64>> = text
-        .lines()
-        .filter(|l| !l.starts_with('#') && !l.starts_with('t'))
-        .map(|l| l.split(',').map(|x| x.trim().parse().unwrap()).collect())
-        .collect();
+    let rows = csv_rows(&out.join("sessile.csv"), 6);
     assert!(rows.len() > 5, "{} samples", rows.len());
     // tau / t = D rho_g ln(1 + B_M) / rho_l, B_M = 0.05 / 0.95.
     let scale = (1.0_f64 + 0.05 / 0.95).ln() / 2.5;

@@ -455,7 +455,12 @@ pub fn run_validation(
         let scale = pinned_time_scale(&case)?;
         // Rank 0 wrote it.
         mpi::collective::CommunicatorCollectives::barrier(comm);
-        let samples = sessile_history(&out.join(&tag).join("sessile.csv"))?;
+        let samples = table(
+            &out.join(&tag),
+            "sessile.csv",
+            None,
+            &["t", "H", "r", "V", "u_r", "r_0"],
+        )?;
         if samples.len() < 2 {
             return Err(format!("{tag}: sessile.csv has {} samples", samples.len()));
         }
@@ -739,15 +744,7 @@ fn pinned_time_scale(case: &Case) -> Result<f64, String> {
     let y = v
         .interface_mass_fraction
         .ok_or("a pinned-drop case needs interface_mass_fraction")?;
-    let rho_l = case.flow.as_ref().ok_or("no [flow]")?.density;
-    let rho_g = *case
-        .file
-        .free_surface
-        .as_ref()
-        .and_then(|f| f.gas.as_ref())
-        .ok_or("no [free_surface.gas]")?
-        .density
-        .get_ref();
+    let (rho_l, rho_g) = densities(case)?;
     let dc = if v.stefan_flow {
         rho_g * (1.0 + y / (1.0 - y)).ln()
     } else {
@@ -756,25 +753,8 @@ fn pinned_time_scale(case: &Case) -> Result<f64, String> {
     Ok(*v.diffusivity.get_ref() * dc / rho_l)
 }
 
-/// The rows (t, H, r, V, u_r, r_0) of a run's `sessile.csv`.
-fn sessile_history(path: &Path) -> Result<Vec<Vec<f64>>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    text.lines()
-        .filter(|l| !l.starts_with('#') && !l.starts_with('t'))
-        .map(|l| {
-            l.split(',')
-                .map(|x| x.trim().parse::<f64>())
-                .collect::<Result<Vec<f64>, _>>()
-                .ok()
-                .filter(|r| r.len() == 6)
-                .ok_or_else(|| format!("{}: bad row `{l}`", path.display()))
-        })
-        .collect()
-}
-
-/// $u_0 = \dot m''(1/\rho_g - 1/\rho_l)$ of the film case.
-fn film_gas_speed(case: &Case) -> Result<f64, String> {
-    let ev = case.file.evaporation.as_ref().ok_or("no [evaporation]")?;
+/// The liquid's and the gas's densities of a free-surface case.
+fn densities(case: &Case) -> Result<(f64, f64), String> {
     let rho_l = case.flow.as_ref().ok_or("no [flow]")?.density;
     let rho_g = *case
         .file
@@ -784,6 +764,13 @@ fn film_gas_speed(case: &Case) -> Result<f64, String> {
         .ok_or("no [free_surface.gas]")?
         .density
         .get_ref();
+    Ok((rho_l, rho_g))
+}
+
+/// $u_0 = \dot m''(1/\rho_g - 1/\rho_l)$ of the film case.
+fn film_gas_speed(case: &Case) -> Result<f64, String> {
+    let ev = case.file.evaporation.as_ref().ok_or("no [evaporation]")?;
+    let (rho_l, rho_g) = densities(case)?;
     let m = ev
         .mass_flux
         .as_ref()
