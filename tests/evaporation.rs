@@ -274,25 +274,23 @@ fn a_planar_layer_evaporates_as_the_exact_solution_with_stefan_flow() {
     );
 }
 
-/// Goal: the recession's error falls at second order with the mesh (10 and 20 cells per
-/// unit: the ratio at least 3, order 1.6), the profile's at least at first order (ratio
-/// 2), and 2 ranks give what 1 gives to solver tolerance.
+/// Goal: the recession's and the profile's errors fall at second order with the mesh (20
+/// and 40 cells per unit: the ratio at least 3, order 1.6; at 10 the first step, as long as
+/// the start time, is not yet in the asymptotic range), and 2 ranks give what 1 gives to
+/// solver tolerance.
 #[test]
 fn planar_vapour_errors_fall_at_second_order_and_ranks_agree() {
     let d = tmpdir("evap_arnold_order");
-    let coarse = run_case(&root().join(ARNOLD), "N=10", 1, &d.join("c"));
-    let fine = run_case(&root().join(ARNOLD), "N=20", 1, &d.join("f"));
-    // Recession: 7.8e-3 -> 1.4e-3 (order 2.4); profile 6.9e-4 -> 2.6e-4 (order 1.4).
-    for (k, ratio) in [
-        ("interface_recession_error", 3.0),
-        ("vapour_profile_error", 2.0),
-    ] {
+    let coarse = run_case(&root().join(ARNOLD), "N=20", 1, &d.join("c"));
+    let fine = run_case(&root().join(ARNOLD), "N=40", 1, &d.join("f"));
+    // Recession: 2.8e-3 -> 6.9e-4 (order 2.0); profile 2.4e-4 -> 6.2e-5 (order 1.9).
+    for k in ["interface_recession_error", "vapour_profile_error"] {
         let (a, b) = (metric(&coarse, k), metric(&fine, k));
-        assert!(a / b >= ratio, "{k}: {a} at N = 10, {b} at N = 20");
+        assert!(a / b >= 3.0, "{k}: {a} at N = 20, {b} at N = 40");
     }
     let two = run_case(&root().join(ARNOLD), "N=20", 2, &d.join("two"));
     assert_ranks_agree(
-        &fine,
+        &coarse,
         &two,
         &["evaporated_mass", "interface_recession", "vapour_mass_flux"],
     );
@@ -533,17 +531,19 @@ fn the_pinned_drop_law_matches_the_reference_history() {
 }
 
 /// Goal: a hemispherical drop with surface tension on a pinned contact line (6 cells per
-/// radius, to tau = 0.041) evaporates at constant contact radius: the contact radius of the
+/// radius, to tau = 0.040) evaporates at constant contact radius: the contact radius of the
 /// cap through the wall layer's wetted section holds within 2 % of R, the angle of the cap of its volume follows the
 /// pinned law (Popov's rate, the box as a sphere of 26.43) within 1 degree, the liquid
 /// moves out towards the line (the coffee-ring flow), conserving
 /// (`meniscus validate evaporation` runs 90 degrees at 8 and 45 at 12 cells per radius).
 #[test]
 fn a_pinned_drop_evaporates_at_constant_contact_radius() {
-    use meniscus::validate::evaporation::{cap_angle, pinned_law, wall_layer_radius};
+    use meniscus::validate::evaporation::{
+        cap_angle, pinned_law, pinned_time_scale, wall_layer_radius,
+    };
     let d = tmpdir("evap_pinned");
     let case = edited("cases/evaporation/pinned90.toml", &d, "p90.toml", |t| {
-        t.replace("end_time = 9.3", "end_time = 2.0")
+        t.replace("end_time = 9.5", "end_time = 2.0")
     });
     let out = d.join("out");
     let s = run_case(&case, "N=6", 1, &out);
@@ -557,8 +557,8 @@ fn a_pinned_drop_evaporates_at_constant_contact_radius() {
     assert_finite_metrics(&s);
     let rows = csv_rows(&out.join("sessile.csv"), 6);
     assert!(rows.len() > 5, "{} samples", rows.len());
-    // tau / t = D rho_g ln(1 + B_M) / rho_l, B_M = 0.05 / 0.95.
-    let scale = (1.0_f64 + 0.05 / 0.95).ln() / 2.5;
+    // tau / t = D rho_g ln(1 + B_M) / rho_l.
+    let scale = pinned_time_scale(&meniscus::case::Case::load(&case).unwrap()).unwrap();
     let taus: Vec<f64> = rows.iter().map(|r| r[0] * scale).collect();
     let law = pinned_law(f64::to_radians(90.0), 26.43, &taus);
     for (r, th) in rows.iter().zip(law) {

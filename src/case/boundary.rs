@@ -121,8 +121,9 @@ pub struct BoundarySection {
     /// `slip` patch of a free-surface case with surface tension (absent: 90°, the
     /// zero-gradient fraction's angle). It sets the slope of the interface's heights at
     /// the wall (Afkhami & Bussmann 2008's ghost heights, [`crate::interface::heights`]).
-    /// `"pinned"`: the contact line does not move and the angle is the interface's own
-    /// (the heights continue along the interface's normal into the wall).
+    /// `"pinned"` (a plane wall): the contact line stays where the initial liquid met the
+    /// wall and the angle is the interface's own (the ghost heights meet the wall at the
+    /// line).
     pub contact_angle: Option<ContactAngle>,
 }
 

@@ -35,9 +35,11 @@
 //! the factor $1/(1 - Y^\Gamma)$ being the Stefan flow's (no net flux of the gas itself
 //! through the interface; `stefan_flow = false` drops it), never below zero (no
 //! condensation), taken from the liquid left in $g$ first, then from $l$ ([`Vapour::demands`]);
-//! the caller removes it and makes the divergence source of it. The convective part of the vapour's flux through the
-//! interface, $Y^\Gamma$ times the gas flux that leaves it, enters $g$ as an inflow at
-//! $Y^\Gamma$.
+//! the caller removes it and makes the divergence source of it. The convective part of the
+//! vapour's flux through the interface enters $g$ at $Y^\Gamma$: the gas flux from $l$
+//! across the face, and, while $g$ still holds liquid, the gas made in $g$ itself (its
+//! face fluxes' divergence; without it the flux is biased while the interface crosses
+//! such a cell and the evaporated mass does not converge).
 //!
 //! **Saturation:** $Y^\Gamma$ given, or Clausius–Clapeyron with constant latent heat at
 //! a given interface temperature ([`saturation_mass_fraction`]; the paper has no energy
@@ -660,6 +662,35 @@ impl Vapour {
                     }
                     Phase::Solid => {}
                 }
+            }
+        }
+        // The gas made inside a gas cell that still holds liquid (its flux's divergence,
+        // the source of that liquid's evaporation) enters it at Y^Gamma, as the gas made
+        // in a liquid cell does through their face. Only in the cells that gave liquid
+        // last step (the faces of the last fluxes): elsewhere the divergence is the
+        // solver's tolerance.
+        let mut gave = vec![false; n];
+        for &(_, l, g, m) in &self.face_rate {
+            for c in [l, g] {
+                if c < n && m > 0.0 {
+                    gave[c] = true;
+                }
+            }
+        }
+        let mut made = vec![0.0; n];
+        for f in 0..mesh.n_faces() {
+            let p = mesh.owner[f];
+            if p < n {
+                made[p] += phi[f];
+            }
+            if f < mesh.n_internal && mesh.neighbour[f] < n {
+                made[mesh.neighbour[f]] -= phi[f];
+            }
+        }
+        for c in 0..n {
+            if self.phase[c] == Phase::Gas && gave[c] && made[c] > 0.0 {
+                m.diag[c] += made[c];
+                m.source[c] += made[c] * self.y_gamma;
             }
         }
         for (patch, fixed) in mesh.patches.iter().zip(&self.fixed) {

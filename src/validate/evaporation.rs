@@ -21,7 +21,10 @@
 //!   the d² law of `../shared/reference/evap_quasisteady_sphere.csv` (case b: Stefan flow,
 //!   $B_M = 1$, density ratio 100): the law as implemented against the CSV's rows
 //!   (unbounded and $R_\infty = 10$), then $R^2(t)$ of the run within 2 % of $R_0^2$ while
-//!   $R \ge 0.3R_0$, at 4 and 6 cells per radius (`--quick`: 4, to t = 20);
+//!   $R \ge 0.3R_0$, at 6 and 8 cells per radius, 4 reported (the drop ends 1.2 cells
+//!   per radius; `--quick`: 4, to t = 20); with surface
+//!   tension (`d2_sphere_tension.toml`, not in `--quick`) at 6, the liquid's and the
+//!   whole flow's largest capillary numbers reported;
 //! - the vapour mode on sessile drops (`cases/evaporation/sessile45.toml`, `sessile90.toml`)
 //!   against Popov's total rate of `../shared/reference/evap_sessile_total_rate.csv`: the
 //!   quarter drop's rate at t = 20 (the liquid 1000 times denser, so the shape holds),
@@ -50,101 +53,8 @@ use std::time::Instant;
 use mpi::topology::SimpleCommunicator;
 
 use super::dem::{finish, Outcome, Row, Validation};
+use super::{get, run_case, table};
 use crate::case::Case;
-use crate::simulation::{Progress, RunOptions};
-
-/// Runs `case` with mesh parameter `N = n` to `end_time` (if given) into `out/tag`;
-/// its metrics, wall time and cell count.
-fn run(
-    case: &Case,
-    n: u32,
-    end_time: Option<f64>,
-    out: &Path,
-    tag: &str,
-    comm: &SimpleCommunicator,
-) -> Result<(crate::effect::Metrics, f64, usize), String> {
-    let mut params = case.mesh_parameters.clone();
-    params.insert("N".into(), n as f64);
-    let mut c = case.with_mesh(None, params);
-    if let (Some(t), Some(flow)) = (end_time, c.flow.as_mut()) {
-        flow.end_time = t;
-    }
-    let opts = RunOptions {
-        out: Some(out.join(tag)),
-        write_fields: Some(false),
-        variant: None,
-        progress: Progress::Quiet,
-    };
-    let s = crate::simulation::run(&c, comm, &opts).map_err(|e| format!("{tag}: {e}"))?;
-    let mut metrics = s.metrics;
-    // The evaporation stage's share of the steps' time (setup, mesh and output left out).
-    let steps: f64 = s
-        .timings
-        .iter()
-        .filter(|(k, _)| !matches!(k.as_str(), "setup" | "mesh" | "output"))
-        .map(|(_, v)| v)
-        .sum();
-    if let Some(e) = s.timings.get("evaporation") {
-        metrics.insert("evaporation_stage_share".into(), e / steps.max(1e-300));
-    }
-    Ok((metrics, s.wall_s, s.cells))
-}
-
-fn get(m: &crate::effect::Metrics, k: &str, what: &str) -> Result<f64, String> {
-    m.get(k)
-        .copied()
-        .ok_or_else(|| format!("{what}: no metric {k}"))
-}
-
-/// The columns `names` of the data rows of the reference table `file` (its `#` lines
-/// skipped, the first other line its header) whose first cell is `kind` (`None`: every
-/// row); at least one row.
-fn table(
-    reference: &Path,
-    file: &str,
-    kind: Option<&str>,
-    names: &[&str],
-) -> Result<Vec<Vec<f64>>, String> {
-    let path = reference.join(file);
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
-    let header: Vec<&str> = lines
-        .next()
-        .ok_or_else(|| format!("{}: no header", path.display()))?
-        .split(',')
-        .map(str::trim)
-        .collect();
-    let columns: Vec<usize> = names
-        .iter()
-        .map(|n| {
-            header
-                .iter()
-                .position(|h| h == n)
-                .ok_or_else(|| format!("{}: no column {n}", path.display()))
-        })
-        .collect::<Result<_, _>>()?;
-    let mut rows = Vec::new();
-    for line in lines {
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        if kind.is_some_and(|k| cells.first() != Some(&k)) {
-            continue;
-        }
-        let row = columns
-            .iter()
-            .map(|&i| cells.get(i).and_then(|c| c.parse().ok()))
-            .collect::<Option<Vec<f64>>>()
-            .ok_or_else(|| format!("{}: bad row `{line}`", path.display()))?;
-        rows.push(row);
-    }
-    if rows.is_empty() {
-        return Err(format!(
-            "{}: no {} rows",
-            path.display(),
-            kind.unwrap_or("data")
-        ));
-    }
-    Ok(rows)
-}
 
 /// The validation (rank 0 writes `validation.json` and the plot into `out`).
 pub fn run_validation(
@@ -187,7 +97,7 @@ pub fn run_validation(
         if t <= 0.0 {
             continue;
         }
-        let (m, wall, _) = run(&film, 20, Some(t), out, &format!("film-t{t}"), comm)?;
+        let (m, wall, _) = run_case(&film, 20, Some(t), out, &format!("film-t{t}"), comm)?;
         let v0 = get(&m, "liquid_volume", "film")?;
         let v = get(&m, "final_liquid_volume", "film")?;
         let area = v0 / h0;
@@ -221,7 +131,7 @@ pub fn run_validation(
     let ladder: &[u32] = if quick { &[20] } else { &[12, 20, 30] };
     let mut series = Vec::new();
     for &n in ladder {
-        let (m, wall, cells) = run(&sphere, n, None, out, &format!("sphere-N{n}"), comm)?;
+        let (m, wall, cells) = run_case(&sphere, n, None, out, &format!("sphere-N{n}"), comm)?;
         let per_r = 0.4 * n as f64;
         let tol = if per_r >= 7.9 { 0.005 } else { f64::INFINITY };
         let row = Row::relative(
@@ -273,7 +183,7 @@ pub fn run_validation(
     let (mut flux_series, mut recession_series, mut profile_series) =
         (Vec::new(), Vec::new(), Vec::new());
     for &n in ladder {
-        let (m, wall, cells) = run(&arnold, n, None, out, &format!("arnold-N{n}"), comm)?;
+        let (m, wall, cells) = run_case(&arnold, n, None, out, &format!("arnold-N{n}"), comm)?;
         let flux = Row::relative(
             format!("planar vapour: mass flux at t = 1, N = {n} ({cells} cells)"),
             get(&m, "vapour_mass_flux", "arnold")?,
@@ -344,25 +254,73 @@ pub fn run_validation(
     let (ladder, end): (&[u32], Option<f64>) = if quick {
         (&[4], Some(20.0))
     } else {
-        (&[4, 6], None)
+        (&[4, 6, 8], None)
     };
     let mut d2_series = Vec::new();
     for &n in ladder {
-        let (m, wall, cells) = run(&d2, n, end, out, &format!("d2-N{n}"), comm)?;
+        let (m, wall, cells) = run_case(&d2, n, end, out, &format!("d2-N{n}"), comm)?;
         let e = get(&m, "radius_squared_error", "d2 sphere")?;
         let until = get(&m, "radius_compared_to", "d2 sphere")?;
+        // The full run ends with the drop 0.3 R0 across: at 4 cells per R0, 1.2 cells
+        // per radius, the ladder's coarse end (reported; the quick run stops at t = 20).
+        let coarse = n == 4 && !quick;
         rows.push(Row {
             label: format!(
                 "d2 sphere: largest |R^2 - R^2_exact| / R0^2 to t = {until:.1}, {n} cells/R \
-                 ({cells} cells)"
+                 ({cells} cells){}",
+                if coarse {
+                    " (the drop ends 1.2 cells per radius; reported)"
+                } else {
+                    ""
+                }
             ),
+            value: e,
+            reference: 0.0,
+            error: e,
+            tolerance: if coarse { f64::INFINITY } else { 0.02 },
+            wall_s: wall,
+        });
+        d2_series.push((n as f64, e.max(1e-9)));
+    }
+    // The same drop with surface tension: the d2 law through the spurious currents.
+    if !quick {
+        let case = Case::load(&cases.join("evaporation/d2_sphere_tension.toml"))
+            .map_err(|e| e.to_string())?;
+        let n = 6;
+        let (m, wall, cells) = run_case(&case, n, None, out, &format!("d2-tension-N{n}"), comm)?;
+        let e = get(&m, "radius_squared_error", "d2 sphere with surface tension")?;
+        let until = get(&m, "radius_compared_to", "d2 sphere with surface tension")?;
+        let what = format!(
+            "d2 sphere with surface tension (sigma 1, Oh 0.01), {n} cells/R ({cells} cells)"
+        );
+        rows.push(Row {
+            label: format!("{what}: largest |R^2 - R^2_exact| / R0^2 to t = {until:.1}"),
             value: e,
             reference: 0.0,
             error: e,
             tolerance: 0.02,
             wall_s: wall,
         });
-        d2_series.push((n as f64, e.max(1e-9)));
+        for (key, what_ca) in [
+            (
+                "capillary_number_liquid_max",
+                "the liquid's largest capillary number mu_l |u| / sigma (its spurious currents; reported)",
+            ),
+            (
+                "capillary_number_max",
+                "the whole flow's largest capillary number (the Stefan flow in the gas included; reported)",
+            ),
+        ] {
+            let ca = get(&m, key, "d2 sphere with surface tension")?;
+            rows.push(Row {
+                label: format!("{what}: {what_ca}"),
+                value: ca,
+                reference: 0.0,
+                error: ca,
+                tolerance: f64::INFINITY,
+                wall_s: 0.0,
+            });
+        }
     }
     // Sessile drops: the total rate against Popov's.
     let b: f64 = 0.02 / 0.98;
@@ -388,7 +346,8 @@ pub fn run_validation(
                 "evap_sessile_total_rate.csv: no row at {theta} deg"
             ))?;
         let exact = std::f64::consts::PI * (1.0 + b).ln() * f / (1.0 - 0.5 * f / 26.43);
-        let (m, wall, cells) = run(&case, n, None, out, &format!("sessile{theta}-N{n}"), comm)?;
+        let (m, wall, cells) =
+            run_case(&case, n, None, out, &format!("sessile{theta}-N{n}"), comm)?;
         // Below 90 deg the flux is singular at the contact line: the tolerance holds
         // from 8 cells per contact radius (6 is reported).
         let tol = if theta >= 90 || n >= 8 {
@@ -451,7 +410,7 @@ pub fn run_validation(
             .map_err(|e| e.to_string())?;
         let tag = format!("pinned{theta0}-N{n}");
         let end = quick.then_some(2.0);
-        let (m, wall, cells) = run(&case, n, end, out, &tag, comm)?;
+        let (m, wall, cells) = run_case(&case, n, end, out, &tag, comm)?;
         let scale = pinned_time_scale(&case)?;
         // Rank 0 wrote it.
         mpi::collective::CommunicatorCollectives::barrier(comm);
@@ -734,7 +693,7 @@ pub fn pinned_law(theta0: f64, r_inf: f64, taus: &[f64]) -> Vec<f64> {
 
 /// $\tau/t = D\,\Delta c/(\rho_lR^2)$ of a pinned-drop case (R = 1, far field 0): $\Delta c =
 /// \rho_g\ln(1 + B_M)$ with Stefan flow, $B_M = Y^\Gamma/(1 - Y^\Gamma)$.
-fn pinned_time_scale(case: &Case) -> Result<f64, String> {
+pub fn pinned_time_scale(case: &Case) -> Result<f64, String> {
     let v = case
         .file
         .evaporation

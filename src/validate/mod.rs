@@ -7,7 +7,8 @@
 //! - [`coupling`]: the resolved coupling (Zick & Homsy, the drag cases of paper Tables
 //!   3–4, ten Cate et al. 2002's settling); [`dkt`]: drafting, kissing and tumbling;
 //!   [`body_fitted`]: the body-fitted wall factors of the drag cases' duct;
-//! - [`evaporation`]: the constant-flux mode against the exact film and sphere laws.
+//! - [`evaporation`]: evaporation against the exact film, sphere, planar-layer and d² laws
+//!   and Popov's sessile and pinned drops.
 
 pub mod body_fitted;
 pub mod coupling;
@@ -57,9 +58,9 @@ pub fn run(
     }
     if name == "evaporation" {
         if opts.refined || !opts.params.is_empty() {
-            return Err(SimError::Input(
-                "validate evaporation runs its own ladder: no --refined, no --param".into(),
-            ));
+            return Err(SimError::Input(format!(
+                "validate {name} runs its own ladder: no --refined, no --param"
+            )));
         }
         let v =
             evaporation::run_validation(&dir, cases, opts.quick, comm).map_err(SimError::Input)?;
@@ -67,9 +68,7 @@ pub fn run(
             println!("{}", dem::table(&v));
         }
         if !v.pass {
-            return Err(SimError::Validation(
-                "outside tolerance: evaporation".into(),
-            ));
+            return Err(SimError::Validation(format!("outside tolerance: {name}")));
         }
         return Ok(());
     }
@@ -109,4 +108,97 @@ pub fn run(
         )));
     }
     Ok(())
+}
+
+/// Runs `case` with mesh parameter `N = n` to `end_time` (if given) into `out/tag`;
+/// its metrics, wall time and cell count.
+pub(crate) fn run_case(
+    case: &crate::case::Case,
+    n: u32,
+    end_time: Option<f64>,
+    out: &Path,
+    tag: &str,
+    comm: &SimpleCommunicator,
+) -> Result<(crate::effect::Metrics, f64, usize), String> {
+    let mut params = case.mesh_parameters.clone();
+    params.insert("N".into(), n as f64);
+    let mut c = case.with_mesh(None, params);
+    if let (Some(t), Some(flow)) = (end_time, c.flow.as_mut()) {
+        flow.end_time = t;
+    }
+    let opts = crate::simulation::RunOptions {
+        out: Some(out.join(tag)),
+        write_fields: Some(false),
+        variant: None,
+        progress: crate::simulation::Progress::Quiet,
+    };
+    let s = crate::simulation::run(&c, comm, &opts).map_err(|e| format!("{tag}: {e}"))?;
+    let mut metrics = s.metrics;
+    // The evaporation stage's share of the steps' time (setup, mesh and output left out).
+    let steps: f64 = s
+        .timings
+        .iter()
+        .filter(|(k, _)| !matches!(k.as_str(), "setup" | "mesh" | "output"))
+        .map(|(_, v)| v)
+        .sum();
+    if let Some(e) = s.timings.get("evaporation") {
+        metrics.insert("evaporation_stage_share".into(), e / steps.max(1e-300));
+    }
+    Ok((metrics, s.wall_s, s.cells))
+}
+
+pub(crate) fn get(m: &crate::effect::Metrics, k: &str, what: &str) -> Result<f64, String> {
+    m.get(k)
+        .copied()
+        .ok_or_else(|| format!("{what}: no metric {k}"))
+}
+
+/// The columns `names` of the data rows of the reference table `file` (its `#` lines
+/// skipped, the first other line its header) whose first cell is `kind` (`None`: every
+/// row); at least one row.
+pub(crate) fn table(
+    reference: &Path,
+    file: &str,
+    kind: Option<&str>,
+    names: &[&str],
+) -> Result<Vec<Vec<f64>>, String> {
+    let path = reference.join(file);
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| format!("{}: no header", path.display()))?
+        .split(',')
+        .map(str::trim)
+        .collect();
+    let columns: Vec<usize> = names
+        .iter()
+        .map(|n| {
+            header
+                .iter()
+                .position(|h| h == n)
+                .ok_or_else(|| format!("{}: no column {n}", path.display()))
+        })
+        .collect::<Result<_, _>>()?;
+    let mut rows = Vec::new();
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        if kind.is_some_and(|k| cells.first() != Some(&k)) {
+            continue;
+        }
+        let row = columns
+            .iter()
+            .map(|&i| cells.get(i).and_then(|c| c.parse().ok()))
+            .collect::<Option<Vec<f64>>>()
+            .ok_or_else(|| format!("{}: bad row `{line}`", path.display()))?;
+        rows.push(row);
+    }
+    if rows.is_empty() {
+        return Err(format!(
+            "{}: no {} rows",
+            path.display(),
+            kind.unwrap_or("data")
+        ));
+    }
+    Ok(rows)
 }
