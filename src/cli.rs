@@ -76,7 +76,8 @@ pub enum Command {
     /// error and cost (validation.json and a PNG per check).
     Validate {
         /// restitution, contact-duration, oblique-impact, energy, vdw-pp, vdw-pw,
-        /// packing-sc, packing-hcp, or dem (all of them); zick-homsy, drag, ten-cate, dkt.
+        /// packing-sc, packing-hcp, or dem (all of them); zick-homsy, drag, ten-cate, dkt;
+        /// evaporation; capillary.
         name: String,
         /// Output folder (default: out/validate-<name>).
         #[arg(long)]

@@ -70,6 +70,9 @@ pub struct FreeSurfaceSection {
     /// `[free_surface.bubble]`: a rising bubble's centroid, rise velocity and
     /// circularity against reference values and curves (Hysing et al. 2009).
     pub bubble: Option<BubbleSection>,
+    /// `[free_surface.meniscus]`: the meniscus a liquid pool makes against a vertical
+    /// plate, its height against the exact plate solution of the plate's contact angle.
+    pub meniscus: Option<MeniscusSection>,
     /// Verification of the balanced-force discretisation: the force uses this curvature
     /// [1/m] in every cell near the interface instead of the estimate (a static drop then
     /// stays at rest to the solver's tolerance).
@@ -154,6 +157,42 @@ pub struct SessileSection {
     /// The part of the drop inside the domain when symmetry planes cut it [-], in (0, 1]
     /// (a quarter: 0.25; default 1).
     pub fraction: Option<f64>,
+}
+
+/// `[free_surface.meniscus]`: the meniscus of a liquid pool against a vertical plate
+/// ([`crate::observe::meniscus`]): the liquid's mean height in the cell layer on the plate
+/// above its mean height in the layer on the far wall, against the exact plate solution
+/// $h = \sqrt{2(1 - \sin\theta)}\,\ell_c$ (its profile averaged over the same layer),
+/// $\theta$ the plate patch's `contact_angle` and $\ell_c = \sqrt{\sigma/((\rho_l - \rho_g)g)}$.
+/// Needs surface tension and gravity.
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MeniscusSection {
+    /// The plate: a `[boundary]` patch with a numeric `contact_angle`, a plane parallel
+    /// to gravity and normal to a coordinate axis.
+    pub plate: String,
+    /// The far wall: a `[boundary]` patch parallel to the plate, where the pool is level
+    /// (several capillary lengths away).
+    pub far: String,
+    /// Largest relative error of the height accepted [-] (default 0.03).
+    pub tolerance: Option<f64>,
+}
+
+/// The settings of `[free_surface.meniscus]` (measured in [`crate::observe::meniscus`]).
+#[derive(Debug, Clone)]
+pub struct Meniscus {
+    /// The plate's patch name.
+    pub plate: String,
+    /// The far wall's patch name.
+    pub far: String,
+    /// The plate's contact angle [rad].
+    pub angle: f64,
+    /// The capillary length $\ell_c$ [m].
+    pub capillary_length: f64,
+    /// The upward unit vector, $-\mathbf g/|\mathbf g|$.
+    pub up: Vec3,
+    /// Largest relative error accepted.
+    pub tolerance: f64,
 }
 
 /// `[free_surface.bubble]`: the gas bubble's benchmark quantities
@@ -250,6 +289,8 @@ pub struct FreeSurfaceSettings {
     pub sessile: Option<Sessile>,
     /// Rising-bubble analysis: the references.
     pub bubble: Option<BubbleReference>,
+    /// Plate-meniscus analysis.
+    pub meniscus: Option<Meniscus>,
 }
 
 /// `[time]` of a kinematic free-surface run.
@@ -689,8 +730,13 @@ fn free_surface_settings(
         None => None,
         Some(b) => Some(bubble_reference(b, parsed, invalid)?),
     };
+    let meniscus = match &fs.meniscus {
+        None => None,
+        Some(m) => Some(meniscus_settings(m, fs, parsed, invalid)?),
+    };
     Ok(FreeSurfaceSettings {
         bubble,
+        meniscus,
         sessile,
         oscillation: fs.oscillation.clone(),
         exact_curvature: fs.exact_curvature,
@@ -706,6 +752,77 @@ fn free_surface_settings(
         kinematic,
         gas,
         front: fs.front.clone(),
+    })
+}
+
+/// `[free_surface.meniscus]` checked against the case: surface tension, gravity, the
+/// two patches in `[boundary]`, the plate's numeric contact angle.
+fn meniscus_settings(
+    m: &MeniscusSection,
+    fs: &FreeSurfaceSection,
+    parsed: &CaseFile,
+    invalid: &InvalidFn<'_>,
+) -> Result<Meniscus, CaseError> {
+    let key = "free_surface.meniscus";
+    let Some(sigma) = fs.surface_tension else {
+        return Err(invalid(
+            0..0,
+            key,
+            "needs free_surface.surface_tension".into(),
+        ));
+    };
+    let g = Vec3::from(parsed.flow.as_ref().map_or([0.0; 3], |f| f.gravity));
+    let rho_l = parsed.flow.as_ref().map_or(0.0, |f| *f.density.get_ref());
+    let rho_g = fs.gas.as_ref().map_or(0.0, |g| *g.density.get_ref());
+    if g.norm() == 0.0 || rho_l.partial_cmp(&rho_g) != Some(std::cmp::Ordering::Greater) {
+        return Err(invalid(
+            0..0,
+            key,
+            format!(
+                "needs flow.gravity and a liquid denser than the gas (got |g| = {}, \
+                 rho_l = {rho_l}, rho_g = {rho_g})",
+                g.norm()
+            ),
+        ));
+    }
+    for (name, k) in [(&m.plate, "plate"), (&m.far, "far")] {
+        if !parsed.boundary.contains_key(name.as_str()) {
+            return Err(invalid(
+                0..0,
+                &format!("{key}.{k}"),
+                format!("\"{name}\" is not a [boundary] patch of the case"),
+            ));
+        }
+    }
+    let angle = match parsed.boundary[m.plate.as_str()].contact_angle {
+        Some(super::boundary::ContactAngle::Degrees(a)) => a,
+        _ => {
+            return Err(invalid(
+                0..0,
+                &format!("{key}.plate"),
+                format!(
+                    "boundary.{}.contact_angle must be a number of degrees (the exact \
+                     meniscus is the static angle's)",
+                    m.plate
+                ),
+            ))
+        }
+    };
+    let tolerance = m.tolerance.unwrap_or(0.03);
+    if tolerance.is_nan() || tolerance <= 0.0 {
+        return Err(invalid(
+            0..0,
+            &format!("{key}.tolerance"),
+            format!("must be > 0 (got {tolerance})"),
+        ));
+    }
+    Ok(Meniscus {
+        plate: m.plate.clone(),
+        far: m.far.clone(),
+        angle: angle.to_radians(),
+        capillary_length: (sigma / ((rho_l - rho_g) * g.norm())).sqrt(),
+        up: -g / g.norm(),
+        tolerance,
     })
 }
 

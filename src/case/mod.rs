@@ -62,8 +62,8 @@ pub use evaporation::{
 pub use flow::{FlowSection, FlowSettings, TimeLimits, TimeScheme, TimeSection};
 pub use free_surface::{
     BubbleReference, BubbleSection, CurvatureMethod, FreeSurfaceSection, FreeSurfaceSettings,
-    FrontSection, GasSection, KinematicSection, KinematicTime, OscillationSection, Sessile,
-    SessileSection, VofTime, DEFAULT_COMPRESSION,
+    FrontSection, GasSection, KinematicSection, KinematicTime, Meniscus, MeniscusSection,
+    OscillationSection, Sessile, SessileSection, VofTime, DEFAULT_COMPRESSION,
 };
 pub use mesh::MeshSection;
 pub use output::{CheckSection, OutputSection, StudySection};

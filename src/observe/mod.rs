@@ -7,6 +7,8 @@
 //!   frequency of a shape oscillation;
 //! - [`sessile`]: a sessile drop's cap height and contact radius against the cap of its
 //!   volume and contact angle;
+//! - [`meniscus`]: the meniscus of a pool at a vertical plate against the exact plate
+//!   solution;
 //! - [`bubble`]: a rising bubble's benchmark quantities (Hysing et al. 2009);
 //! - [`settling`]: the settling of resolved particles against `[coupling.reference]`;
 //! - [`floating`]: a particle floating at the free surface against Archimedes;
@@ -19,6 +21,7 @@ pub mod compare;
 pub mod drop;
 pub mod floating;
 pub mod front;
+pub mod meniscus;
 pub mod sessile;
 pub mod settling;
 
@@ -80,6 +83,9 @@ pub fn from_case(case: &Case, mesh: Option<&Mesh>, fx: &Effects) -> Vec<Box<dyn 
         v.push(Box::new(o));
     }
     if let Some(o) = front::FrontObserver::from_case(case) {
+        v.push(Box::new(o));
+    }
+    if let Some(o) = meniscus::MeniscusObserver::from_case(case) {
         v.push(Box::new(o));
     }
     if let Some(o) = floating::FloatingObserver::from_case(case) {

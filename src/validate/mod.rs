@@ -8,9 +8,11 @@
 //!   3–4, ten Cate et al. 2002's settling); [`dkt`]: drafting, kissing and tumbling;
 //!   [`body_fitted`]: the body-fitted wall factors of the drag cases' duct;
 //! - [`evaporation`]: evaporation against the exact film, sphere, planar-layer and d² laws
-//!   and Popov's sessile and pinned drops.
+//!   and Popov's sessile and pinned drops;
+//! - [`capillary`]: the meniscus at a plate against the exact plate solution.
 
 pub mod body_fitted;
+pub mod capillary;
 pub mod coupling;
 pub mod dem;
 pub mod dkt;
@@ -23,7 +25,7 @@ use mpi::topology::{Communicator, SimpleCommunicator};
 use crate::error::SimError;
 
 /// The validations `meniscus validate` knows.
-pub const VALIDATIONS: &str = "restitution, contact-duration, oblique-impact, energy, vdw-pp, vdw-pw, packing-sc, packing-hcp, or dem (all); zick-homsy, drag, ten-cate, dkt (resolved coupling); evaporation";
+pub const VALIDATIONS: &str = "restitution, contact-duration, oblique-impact, energy, vdw-pp, vdw-pw, packing-sc, packing-hcp, or dem (all); zick-homsy, drag, ten-cate, dkt (resolved coupling); evaporation; capillary";
 
 pub use coupling::Options;
 
@@ -56,14 +58,18 @@ pub fn run(
             "validate {name}: --only applies to drag, ten-cate and dkt"
         )));
     }
-    if name == "evaporation" {
+    if name == "evaporation" || name == "capillary" {
         if opts.refined || !opts.params.is_empty() {
             return Err(SimError::Input(format!(
                 "validate {name} runs its own ladder: no --refined, no --param"
             )));
         }
-        let v =
-            evaporation::run_validation(&dir, cases, opts.quick, comm).map_err(SimError::Input)?;
+        let v = if name == "evaporation" {
+            evaporation::run_validation(&dir, cases, opts.quick, comm)
+        } else {
+            capillary::run_validation(&dir, cases, opts.quick, comm)
+        }
+        .map_err(SimError::Input)?;
         if rank == 0 {
             println!("{}", dem::table(&v));
         }
