@@ -4,7 +4,7 @@
 mod common;
 use common::*;
 
-use meniscus::observe::meniscus::{plate_profile, plate_profile_mean};
+use meniscus::observe::plate::{plate_profile, plate_profile_mean};
 
 const PLATE: &str = "cases/capillary/plate.toml";
 

@@ -160,7 +160,7 @@ pub struct SessileSection {
 }
 
 /// `[free_surface.meniscus]`: the meniscus of a liquid pool against a vertical plate
-/// ([`crate::observe::meniscus`]): the liquid's mean height in the cell layer on the plate
+/// ([`crate::observe::plate`]): the liquid's mean height in the cell layer on the plate
 /// above its mean height in the layer on the far wall, against the exact plate solution
 /// $h = \sqrt{2(1 - \sin\theta)}\,\ell_c$ (its profile averaged over the same layer),
 /// $\theta$ the plate patch's `contact_angle` and $\ell_c = \sqrt{\sigma/((\rho_l - \rho_g)g)}$.
@@ -178,7 +178,7 @@ pub struct MeniscusSection {
     pub tolerance: Option<f64>,
 }
 
-/// The settings of `[free_surface.meniscus]` (measured in [`crate::observe::meniscus`]).
+/// The settings of `[free_surface.meniscus]` (measured in [`crate::observe::plate`]).
 #[derive(Debug, Clone)]
 pub struct Meniscus {
     /// The plate's patch name.

@@ -7,7 +7,7 @@
 //!   frequency of a shape oscillation;
 //! - [`sessile`]: a sessile drop's cap height and contact radius against the cap of its
 //!   volume and contact angle;
-//! - [`meniscus`]: the meniscus of a pool at a vertical plate against the exact plate
+//! - [`plate`]: the meniscus of a pool at a vertical plate against the exact plate
 //!   solution;
 //! - [`bubble`]: a rising bubble's benchmark quantities (Hysing et al. 2009);
 //! - [`settling`]: the settling of resolved particles against `[coupling.reference]`;
@@ -21,7 +21,7 @@ pub mod compare;
 pub mod drop;
 pub mod floating;
 pub mod front;
-pub mod meniscus;
+pub mod plate;
 pub mod sessile;
 pub mod settling;
 
@@ -85,7 +85,7 @@ pub fn from_case(case: &Case, mesh: Option<&Mesh>, fx: &Effects) -> Vec<Box<dyn 
     if let Some(o) = front::FrontObserver::from_case(case) {
         v.push(Box::new(o));
     }
-    if let Some(o) = meniscus::MeniscusObserver::from_case(case) {
+    if let Some(o) = plate::MeniscusObserver::from_case(case) {
         v.push(Box::new(o));
     }
     if let Some(o) = floating::FloatingObserver::from_case(case) {

@@ -4,7 +4,7 @@
 //! against the exact plate solution of `../shared/reference/meniscus_plate_fibre.csv`:
 //! the solution as implemented against the table's heights and profiles (1e-6), then the
 //! rise of the cell layer on the plate above the layer on the far wall against the exact
-//! profile's mean over the same layers (3 %, [`crate::observe::meniscus`]), and how much
+//! profile's mean over the same layers (3 %, [`crate::observe::plate`]), and how much
 //! it still moved over the last tenth of the run (1 %). `capillary.png` plots the rise
 //! against time with the exact values.
 
@@ -16,7 +16,7 @@ use mpi::topology::SimpleCommunicator;
 use super::dem::{finish, Outcome, Row, Validation};
 use super::{get, run_case, table};
 use crate::case::Case;
-use crate::observe::meniscus::plate_profile;
+use crate::observe::plate::plate_profile;
 
 /// The validation (rank 0 writes `validation.json` and the plot into `out`).
 pub fn run_validation(
