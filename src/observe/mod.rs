@@ -172,3 +172,21 @@ pub(crate) fn write_csv<const N: usize>(
         source,
     })
 }
+
+/// $\int_a^b f$ by composite Simpson over `n` (even) intervals.
+pub fn simpson(f: impl Fn(f64) -> f64, a: f64, b: f64, n: usize) -> f64 {
+    let h = (b - a) / n as f64;
+    let sum: f64 = (0..=n)
+        .map(|k| {
+            let w = if k == 0 || k == n {
+                1.0
+            } else if k % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            w * f(a + k as f64 * h)
+        })
+        .sum();
+    sum * h / 3.0
+}

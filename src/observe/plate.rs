@@ -52,21 +52,7 @@ pub fn plate_profile(theta: f64, x: f64) -> f64 {
 
 /// The mean of [`plate_profile`] over `[a, b]` [in $\ell_c$] (Simpson, 400 intervals).
 pub fn plate_profile_mean(theta: f64, a: f64, b: f64) -> f64 {
-    let n = 400;
-    let dx = (b - a) / n as f64;
-    let sum: f64 = (0..=n)
-        .map(|k| {
-            let w = if k == 0 || k == n {
-                1.0
-            } else if k % 2 == 1 {
-                4.0
-            } else {
-                2.0
-            };
-            w * plate_profile(theta, a + k as f64 * dx)
-        })
-        .sum();
-    sum / (3.0 * n as f64)
+    super::simpson(|x| plate_profile(theta, x), a, b, 400) / (b - a)
 }
 
 /// A wall's cell layer: its cells and the layer's thickness.

@@ -9,7 +9,6 @@
 //! against time with the exact values.
 
 use std::path::Path;
-use std::time::Instant;
 
 use mpi::topology::SimpleCommunicator;
 
@@ -25,13 +24,7 @@ pub fn run_validation(
     quick: bool,
     comm: &SimpleCommunicator,
 ) -> Result<Validation, String> {
-    use mpi::traits::Communicator;
-    let t0 = Instant::now();
-    let rank = comm.rank();
-    if rank == 0 {
-        std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    }
-    let reference = cases.join("../../shared/reference");
+    let (t0, rank, reference) = super::begin(out, cases, comm)?;
     let mut rows = Vec::new();
 
     // The exact solution as implemented against the table.

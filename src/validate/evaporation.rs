@@ -48,7 +48,6 @@
 //! cells per unit length, `evaporation_pinned.png` the pinned drops' angle against τ.
 
 use std::path::Path;
-use std::time::Instant;
 
 use mpi::topology::SimpleCommunicator;
 
@@ -63,13 +62,7 @@ pub fn run_validation(
     quick: bool,
     comm: &SimpleCommunicator,
 ) -> Result<Validation, String> {
-    use mpi::traits::Communicator;
-    let t0 = Instant::now();
-    let rank = comm.rank();
-    if rank == 0 {
-        std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    }
-    let reference = cases.join("../../shared/reference");
+    let (t0, rank, reference) = super::begin(out, cases, comm)?;
     let mut rows = Vec::new();
 
     // The film at the table's times.
@@ -636,21 +629,8 @@ pub fn popov_f(theta: f64) -> f64 {
         let num = 2.0 * e + (2.0 * (theta - PI) * t).exp() + (-2.0 * (theta + PI) * t).exp();
         num / (1.0 - e * e) * (a * t).tanh()
     };
-    let n = 4000;
-    let h = 40.0 / a.max(1e-3) / n as f64;
-    let sum: f64 = (0..=n)
-        .map(|k| {
-            let w = if k == 0 || k == n {
-                1.0
-            } else if k % 2 == 1 {
-                4.0
-            } else {
-                2.0
-            };
-            w * g(k as f64 * h)
-        })
-        .sum();
-    theta.sin() / (1.0 + theta.cos()) + 4.0 * sum * h / 3.0
+    let upper = 40.0 / a.max(1e-3);
+    theta.sin() / (1.0 + theta.cos()) + 4.0 * crate::observe::simpson(g, 0.0, upper, 4000)
 }
 
 /// The angle [rad] at each of `taus` (ascending) of a cap of contact radius 1 and initial

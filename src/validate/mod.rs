@@ -208,3 +208,18 @@ pub(crate) fn table(
     }
     Ok(rows)
 }
+
+/// A harness's start: its clock, this rank, the output folder made (rank 0) and the
+/// reference tables' folder beside the cases.
+pub(crate) fn begin(
+    out: &Path,
+    cases: &Path,
+    comm: &SimpleCommunicator,
+) -> Result<(std::time::Instant, i32, PathBuf), String> {
+    let t0 = std::time::Instant::now();
+    let rank = comm.rank();
+    if rank == 0 {
+        std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    }
+    Ok((t0, rank, cases.join("../../shared/reference")))
+}
