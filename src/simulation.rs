@@ -495,6 +495,10 @@ fn log_step(
                     "  particle 0: z = {:.5e} vz = {:.4e} Fz = {:.3e}",
                     x.z, v.z, f.z
                 );
+                let capillary = fx.coupling.as_ref().and_then(|c| c.wetting.as_ref());
+                if let Some((f, _)) = capillary.and_then(|w| w.load(0)) {
+                    line += &format!(" (capillary {:.3e})", f.z);
+                }
             }
         } else {
             line += &format!(

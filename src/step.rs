@@ -15,9 +15,12 @@
 //!                    source s = eps_f mdot (1/rho_g - 1/rho_l) of this step (Eq. 1)
 //! [coupling]         (two phases) the waterline around each particle: the liquid
 //!                    fraction inside it (the fluid's liquid volume kept, Eqs. 28-32)
-//!                    and the fluid it displaces
+//!                    and the fluid it displaces; (capillary) that fraction extended
+//!                    at the particle's contact angle (Eqs. 19-33)
 //! [free surface]     the mixture's density, viscosity and mass flux handed to the flow
 //! [surface tension]  curvature and the balanced surface-tension face force
+//! [coupling]         (capillary) the virtual interface's face force inside the
+//!                    particles taken out of the flow: their capillary load (Eqs. 36-41)
 //! [coupling]         the particles' rigid motion as the flow's implicit forcing
 //! flow               momentum predictor, pressure correctors (PIMPLE)
 //! [evaporation]      (verification) the gas velocity against the exact law
@@ -244,6 +247,9 @@ impl Effects {
             fs.update_mixture(mesh, flow, &phi, &none);
             if let Some(st) = self.tension.as_mut() {
                 st.update(mesh, fs, flow);
+                if let (Some(c), Some(p)) = (self.coupling.as_mut(), self.particles.as_ref()) {
+                    c.take_capillary(mesh, flow, &fs.alpha, &p.dem);
+                }
             }
             // Forced cells cannot find the hydrostatic pressure of the first step by
             // themselves (Flow::settle_hydrostatic).
@@ -434,6 +440,11 @@ pub fn advance(
                     // [surface tension] The force of the new interface.
                     if let Some(st) = fx.tension.as_mut() {
                         st.update(mesh, fs, flow);
+                        // [coupling] (capillary) The virtual interface inside the
+                        // particles: its force the particles' capillary load.
+                        if let (Some(c), Some(p)) = (fx.coupling.as_mut(), fx.particles.as_ref()) {
+                            c.take_capillary(mesh, flow, &fs.alpha, &p.dem);
+                        }
                     }
                 }
                 flow.phi = phi;

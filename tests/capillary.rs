@@ -111,3 +111,112 @@ fn bad_meniscus_input_names_the_key() {
         ],
     );
 }
+
+const FREE_SPHERE: &str = "cases/capillary/free_sphere.toml";
+
+/// The free sphere's case at 4 cells per radius until `end`, its angle `theta`, with
+/// `extra` lines added to `[coupling.capillary]`.
+fn free_sphere(
+    d: &std::path::Path,
+    name: &str,
+    theta: f64,
+    end: f64,
+    extra: &str,
+) -> std::path::PathBuf {
+    edited(FREE_SPHERE, d, name, |t| {
+        t.replace(
+            "contact_angle = 60.0",
+            &format!("contact_angle = {theta:.1}"),
+        )
+        .replace("end_time = 16.0", &format!("end_time = {end}"))
+        .replace("model = \"b\"", &format!("model = \"b\"\n{extra}"))
+    })
+}
+
+/// Goal: a sphere released with its equator on a flat interface (Bond 1e-3) is pulled
+/// into the liquid at 60 degrees and out of it at 120 degrees by the capillary force of
+/// the extended interface, while the extension keeps the fluid's liquid volume to
+/// round-off and converges every step.
+#[test]
+fn a_wetted_sphere_is_pulled_in_and_an_unwetted_one_pushed_out() {
+    let d = tmpdir("capillary_free_sphere");
+    for (theta, sign) in [(60.0, -1.0), (120.0, 1.0)] {
+        let case = free_sphere(&d, &format!("t{theta}.toml"), theta, 3.0, "");
+        let out = d.join(format!("o{theta}"));
+        let s = run_case(&case, "N=4", 1, &out);
+        // Started on the waterline; -R cos(theta) = -/+ 0.5 R is the equilibrium.
+        let moved = metric(&s, "particle0_height_above_waterline");
+        assert!(sign * moved > 0.1, "theta {theta}: moved {moved}");
+        assert!(metric(&s, "wetting_volume_error") <= 1e-12);
+        assert_eq!(metric(&s, "wetting_unconverged_steps"), 0.0);
+        assert!(metric(&s, "wetting_mean_iterations") >= 2.0);
+        // The torque of an axisymmetric load vanishes.
+        for axis in ["x", "y", "z"] {
+            let t = metric(&s, &format!("capillary_torque_{axis}")).abs();
+            assert!(t <= 1e-9, "theta {theta}: torque {axis} {t}");
+        }
+    }
+}
+
+/// Goal: `[coupling.capillary]` and the materials' contact angles without what they need,
+/// or out of range, are refused naming the key.
+#[test]
+fn bad_capillary_input_names_the_key() {
+    let d = tmpdir("capillary_free_sphere_bad");
+    assert_refused(
+        FREE_SPHERE,
+        &d,
+        &[
+            (
+                "a contact angle without [coupling.capillary]",
+                |t| t.replace("[coupling.capillary]\nmodel = \"b\"", ""),
+                "particles.material[0].contact_angle",
+            ),
+            (
+                "a contact angle of 180 degrees",
+                |t| t.replace("contact_angle = 60.0", "contact_angle = 180.0"),
+                "particles.material[0].contact_angle",
+            ),
+            (
+                "no surface tension",
+                |t| t.replace("surface_tension = 1.0", ""),
+                "coupling.capillary",
+            ),
+            (
+                "an unknown model",
+                |t| t.replace("model = \"b\"", "model = \"c\""),
+                "model",
+            ),
+            (
+                "a tolerance of 0",
+                |t| t.replace("model = \"b\"", "model = \"b\"\ntolerance = 0.0"),
+                "coupling.capillary.tolerance",
+            ),
+        ],
+    );
+}
+
+/// Goal: the extension is the same on one and two ranks (Jacobi pseudo-time steps):
+/// the free sphere's height and capillary force after one capillary time agree to the
+/// solvers' tolerance.
+#[test]
+fn free_sphere_one_and_two_ranks_agree() {
+    let d = tmpdir("capillary_free_sphere_ranks");
+    let case = free_sphere(&d, "t60.toml", 60.0, 1.0, "");
+    let one = run_case(&case, "N=4", 1, &d.join("o1"));
+    let two = run_case(&case, "N=4", 2, &d.join("o2"));
+    for (key, scale) in [
+        ("particle0_height_above_waterline", 1.0),
+        ("capillary_force_z", 2.0 * std::f64::consts::PI),
+    ] {
+        let (a, b) = (metric(&one, key), metric(&two, key));
+        assert!(
+            (a - b).abs() <= 1e-6 * scale,
+            "{key}: {a} on 1 rank, {b} on 2"
+        );
+    }
+    assert_eq!(
+        metric(&one, "wetting_mean_iterations"),
+        metric(&two, "wetting_mean_iterations")
+    );
+}

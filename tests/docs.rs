@@ -79,11 +79,7 @@ fn what_the_docs_call_not_built_is_not_in_the_schema() {
     let reference = std::fs::read_to_string(root().join("docs/case-reference.md")).unwrap();
     let help = meniscus(&["--help"]);
     let help = String::from_utf8_lossy(&help.stdout).to_lowercase();
-    for (said, key) in [
-        ("restart", "restart"),
-        ("contact angle on particles", "particle_contact_angle"),
-        ("dynamic refinement", "adapt"),
-    ] {
+    for (said, key) in [("restart", "restart"), ("dynamic refinement", "adapt")] {
         assert!(
             line.contains(said),
             "README's not-built list lacks `{said}`: {line}"

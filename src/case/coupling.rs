@@ -42,6 +42,73 @@ pub struct CouplingSection {
     /// `[coupling.reference]`: published values the run reports its error against
     /// (`*_error` metrics, for `meniscus study`).
     pub reference: Option<CouplingReference>,
+    /// `[coupling.capillary]`: the liquid fraction extended into the particles with each
+    /// material's `contact_angle` and the capillary force on the particles that cross the
+    /// interface ([`crate::coupling::wetting`], paper Eqs. 19–41); needs
+    /// `[free_surface] surface_tension`. Absent: off, and the liquid inside a particle is
+    /// that of the flat waterline around it (a 90° angle, [`crate::coupling::immersion`]).
+    pub capillary: Option<CapillarySection>,
+}
+
+/// `[coupling.capillary]`.
+#[derive(Debug, Clone, Copy, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CapillarySection {
+    /// The extension's pseudo-time equation: `b` (default; Fujita et al. 2015, Eq. 24)
+    /// or `a` (Nguyen et al. 2021, Eqs. 19–23).
+    #[serde(default)]
+    pub model: WettingModel,
+    /// The capillary force on a particle: `csf` (default; the surface-tension force of
+    /// the virtual interface inside it, Eqs. 36–39) or `ccf` (the contact-line force of
+    /// Washino et al. 2013, Eqs. 40–41, in place of it).
+    #[serde(default)]
+    pub force: CapillaryForce,
+    /// Passes of the face-area average of the advective term (Eqs. 25–26) per pseudo-time
+    /// step [-]; default 0 (the upwind term is monotone without it).
+    #[serde(default)]
+    pub filter_passes: u32,
+    /// The extension has converged when no cell's liquid fraction changes by more than
+    /// this in a pseudo-time step [-], in (0, 0.1]; default 1e-6.
+    #[serde(default = "default_wetting_tolerance")]
+    pub tolerance: f64,
+    /// Most pseudo-time steps per CFD step [-], ≥ 1; default 200 (a run that reaches it
+    /// reports `wetting_unconverged_steps`).
+    #[serde(default = "default_wetting_iterations")]
+    pub max_iterations: u32,
+}
+
+fn default_wetting_tolerance() -> f64 {
+    1e-6
+}
+
+fn default_wetting_iterations() -> u32 {
+    200
+}
+
+/// `[coupling.capillary] model`.
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, serde::Serialize, schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum WettingModel {
+    /// Nguyen et al. 2021: transport along the direction rotated by the contact angle.
+    A,
+    /// Fujita et al. 2015: $\partial_\tau\alpha + \epsilon_s\mathbf n_s\cdot\nabla\alpha = \epsilon_s|\nabla\alpha|\cos\theta$.
+    #[default]
+    B,
+}
+
+/// `[coupling.capillary] force`.
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, serde::Serialize, schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum CapillaryForce {
+    /// Continuum surface force of the virtual interface inside the particle.
+    #[default]
+    Csf,
+    /// Contact-line force.
+    Ccf,
 }
 
 /// `[coupling.reference]`.
@@ -211,12 +278,65 @@ pub(super) fn check(
                 format!("must be a finite number >= 0 (got {})", c.virtual_mass),
             ));
         }
+        if let Some(w) = &c.capillary {
+            let sigma = parsed
+                .free_surface
+                .as_ref()
+                .and_then(|fs| fs.surface_tension);
+            if sigma.is_none() {
+                return Err(invalid(
+                    0..0,
+                    "coupling.capillary",
+                    "needs [free_surface] with surface_tension".into(),
+                ));
+            }
+            if !(w.tolerance > 0.0 && w.tolerance <= 0.1) {
+                return Err(invalid(
+                    0..0,
+                    "coupling.capillary.tolerance",
+                    format!("must be in (0, 0.1] (got {})", w.tolerance),
+                ));
+            }
+            if w.max_iterations == 0 {
+                return Err(invalid(
+                    0..0,
+                    "coupling.capillary.max_iterations",
+                    "must be >= 1".into(),
+                ));
+            }
+        }
         if !(0.0..0.5).contains(&c.retraction) {
             return Err(invalid(
                 0..0,
                 "coupling.retraction",
                 format!("must be >= 0 and < 0.5 cell sizes (got {})", c.retraction),
             ));
+        }
+    }
+    if let Some(p) = &parsed.particles {
+        let wetting = parsed
+            .coupling
+            .as_ref()
+            .is_some_and(|c| c.capillary.is_some());
+        for (k, m) in p.material.iter().enumerate() {
+            let Some(theta) = m.get_ref().contact_angle else {
+                continue;
+            };
+            let key = format!("particles.material[{k}].contact_angle");
+            if !wetting {
+                return Err(invalid(
+                    m.span(),
+                    &key,
+                    "is used only with [coupling.capillary]".into(),
+                ));
+            }
+            if !(theta > 0.0 && theta < 180.0) {
+                return Err(invalid(
+                    m.span(),
+                    &key,
+                    format!("must be an angle in (0, 180) degrees (got {theta})"),
+                ));
+            }
         }
     }
     if let (Some(p), Some(f)) = (&parsed.particles, flow) {

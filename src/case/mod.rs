@@ -52,8 +52,8 @@ pub mod reference;
 
 pub use boundary::{BoundaryKind, BoundarySection, ContactAngle, ValueSpec};
 pub use coupling::{
-    CouplingReference, CouplingSection, ForcingKind, LubricationSection, DEFAULT_RETRACTION,
-    DEFAULT_VIRTUAL_MASS,
+    CapillaryForce, CapillarySection, CouplingReference, CouplingSection, ForcingKind,
+    LubricationSection, WettingModel, DEFAULT_RETRACTION, DEFAULT_VIRTUAL_MASS,
 };
 pub use evaporation::{
     ClausiusClapeyron, EvaporationSection, ExactSection, ExactShape, VapourExact, VapourProblem,

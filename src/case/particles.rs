@@ -162,6 +162,9 @@ pub struct MaterialSection {
     pub youngs_modulus: f64,
     /// Poisson's ratio [-].
     pub poisson_ratio: f64,
+    /// Contact angle of the liquid on this material [degrees], measured in the liquid,
+    /// in (0, 180); used with `[coupling.capillary]` (default 90).
+    pub contact_angle: Option<f64>,
 }
 
 fn wall_density() -> f64 {

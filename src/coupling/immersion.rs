@@ -80,6 +80,9 @@ pub struct Immersion {
     /// The fluid's liquid volume $\sum\epsilon_f\alpha V$ at the first and the last update
     /// [m³].
     pub fluid_liquid: Option<(f64, f64)>,
+    /// Leave the liquid inside the particles as it is (the waterline only measured): the
+    /// immersed free surface of [`super::wetting`] sets it.
+    pub keep_inside: bool,
     near: Vec<usize>,
     jump: Vec<f64>,
     shell: Vec<Vec<(f64, f64, f64)>>,
@@ -96,6 +99,15 @@ pub struct ImmersionReport {
 }
 
 impl Immersion {
+    /// An immersion that sets the liquid inside the particles from the waterline, or
+    /// (`keep_inside`) leaves it to the immersed free surface.
+    pub fn new(keep_inside: bool) -> Immersion {
+        Immersion {
+            keep_inside,
+            ..Immersion::default()
+        }
+    }
+
     /// Measures the waterlines, sets the liquid fraction of the cells inside the
     /// particles from them and corrects the fluid's liquid volume (module doc); `eps` is
     /// the void fraction of the current positions, `h` the cell size the particles are
@@ -193,6 +205,9 @@ impl Immersion {
             let (x, r) = (p.x[k], p.radius[k]);
             let zw = 0.5 * (bounds[k].0 + bounds[k].1);
             self.waterline.push((p.id[k], zw));
+            if self.keep_inside {
+                continue;
+            }
             index.cells_near(x - Vec3::repeat(r), x + Vec3::repeat(r), &mut self.near);
             for &c in &self.near {
                 let d = mesh.cell_centre[c] - x;
@@ -206,64 +221,10 @@ impl Immersion {
                 alpha.values[c] = a;
             }
         }
-        // Eq. 32: the change taken back from the interface cells of the fluid
-        // (eps_f > 0.5): first in proportion to eps_f a (1 - a), which vanishes in pure
-        // cells; what that cannot take within [0, 1] then in proportion to eps_f J, J the
-        // largest jump of a to a neighbour (|grad a| in cell sizes, nonzero also where the
-        // interface lies on faces), times a where liquid is removed and 1 - a where it is
-        // added. Both stay in [0, 1] while |k| <= 1, without the clamp (Eq. 27) that
-        // breaks the balance again.
-        mesh.exchange(&mut alpha.values, 1);
-        let mut jump = std::mem::take(&mut self.jump);
-        jump.clear();
-        jump.resize(mesh.n_local(), 0.0);
-        for f in 0..mesh.n_internal {
-            let (o, n) = (mesh.owner[f], mesh.neighbour[f]);
-            let d = (alpha.values[o] - alpha.values[n]).abs();
-            jump[o] = jump[o].max(d);
-            jump[n] = jump[n].max(d);
-        }
-        let mixed = |_: usize, a: f64, _: bool| a * (1.0 - a);
-        let beside = |c: usize, a: f64, remove: bool| jump[c] * if remove { a } else { 1.0 - a };
         let mut dv = 0.0f64;
         mesh.comm
             .all_reduce_into(&change, &mut dv, SystemOperation::sum());
-        let mut left = dv;
-        for weight in [&mixed as &dyn Fn(usize, f64, bool) -> f64, &beside] {
-            if left == 0.0 {
-                break;
-            }
-            let mut sums = [0.0; 2];
-            for c in 0..mesh.n_owned {
-                if eps[c] > 0.5 {
-                    let (a, v) = (alpha.values[c], eps[c] * eps[c] * mesh.cell_volume[c]);
-                    sums[0] += v * weight(c, a, true);
-                    sums[1] += v * weight(c, a, false);
-                }
-            }
-            let mut global = [0.0f64; 2];
-            mesh.comm
-                .all_reduce_into(&sums[..], &mut global[..], SystemOperation::sum());
-            let remove = left > 0.0;
-            let s = if remove { global[0] } else { global[1] };
-            let k = if s > 0.0 {
-                (left.abs() / s).min(1.0)
-            } else {
-                0.0
-            };
-            if k > 0.0 {
-                for c in 0..mesh.n_owned {
-                    if eps[c] > 0.5 {
-                        let a = alpha.values[c];
-                        let w = k * eps[c] * weight(c, a, remove);
-                        alpha.values[c] = if remove { a - w } else { a + w };
-                    }
-                }
-            }
-            left -= left.signum() * k * s;
-        }
-        let residual = left;
-        self.jump = jump;
+        let residual = give_back(mesh, alpha, eps, dv, &mut self.jump);
         mesh.exchange(&mut alpha.values, 1);
         alpha.update_boundary(mesh);
         let own: f64 = (0..mesh.n_owned)
@@ -310,6 +271,75 @@ impl Immersion {
         };
         Some(rho_h * vh + rho_o * (v - vh))
     }
+}
+
+/// Eq. 32 made exactly conservative: takes the change `dv` of the fluid's liquid volume
+/// $\sum\epsilon_f\alpha V$ [m³] (global; positive: liquid gained) back from the
+/// interface cells of the fluid ($\epsilon_f > 0.5$, module doc) and returns what it
+/// could not take (0 unless the weights ran out). `jump` is a reused buffer. Exchanges
+/// `alpha`'s ghosts before; the caller exchanges them after. Collective.
+pub fn give_back(
+    mesh: &Mesh,
+    alpha: &mut ScalarField,
+    eps: &[f64],
+    dv: f64,
+    jump: &mut Vec<f64>,
+) -> f64 {
+    use mpi::collective::SystemOperation;
+    use mpi::traits::CommunicatorCollectives;
+    // Eq. 32: the change taken back from the interface cells of the fluid
+    // (eps_f > 0.5): first in proportion to eps_f a (1 - a), which vanishes in pure
+    // cells; what that cannot take within [0, 1] then in proportion to eps_f J, J the
+    // largest jump of a to a neighbour (|grad a| in cell sizes, nonzero also where the
+    // interface lies on faces), times a where liquid is removed and 1 - a where it is
+    // added. Both stay in [0, 1] while |k| <= 1, without the clamp (Eq. 27) that
+    // breaks the balance again.
+    mesh.exchange(&mut alpha.values, 1);
+    jump.clear();
+    jump.resize(mesh.n_local(), 0.0);
+    for f in 0..mesh.n_internal {
+        let (o, n) = (mesh.owner[f], mesh.neighbour[f]);
+        let d = (alpha.values[o] - alpha.values[n]).abs();
+        jump[o] = jump[o].max(d);
+        jump[n] = jump[n].max(d);
+    }
+    let mixed = |_: usize, a: f64, _: bool| a * (1.0 - a);
+    let beside = |c: usize, a: f64, remove: bool| jump[c] * if remove { a } else { 1.0 - a };
+    let mut left = dv;
+    for weight in [&mixed as &dyn Fn(usize, f64, bool) -> f64, &beside] {
+        if left == 0.0 {
+            break;
+        }
+        let mut sums = [0.0; 2];
+        for c in 0..mesh.n_owned {
+            if eps[c] > 0.5 {
+                let (a, v) = (alpha.values[c], eps[c] * eps[c] * mesh.cell_volume[c]);
+                sums[0] += v * weight(c, a, true);
+                sums[1] += v * weight(c, a, false);
+            }
+        }
+        let mut global = [0.0f64; 2];
+        mesh.comm
+            .all_reduce_into(&sums[..], &mut global[..], SystemOperation::sum());
+        let remove = left > 0.0;
+        let s = if remove { global[0] } else { global[1] };
+        let k = if s > 0.0 {
+            (left.abs() / s).min(1.0)
+        } else {
+            0.0
+        };
+        if k > 0.0 {
+            for c in 0..mesh.n_owned {
+                if eps[c] > 0.5 {
+                    let a = alpha.values[c];
+                    let w = k * eps[c] * weight(c, a, remove);
+                    alpha.values[c] = if remove { a - w } else { a + w };
+                }
+            }
+        }
+        left -= left.signum() * k * s;
+    }
+    left
 }
 
 #[cfg(test)]

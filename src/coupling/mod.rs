@@ -31,6 +31,7 @@ pub mod forcing;
 pub mod immersion;
 pub mod resolved;
 pub mod void_fraction;
+pub mod wetting;
 
 use crate::case::{Case, CouplingSection, ForcingKind};
 use crate::effect::{DtLimit, Effect, Metrics, OutputFields};
@@ -42,6 +43,7 @@ use forcing::Forcing;
 use immersion::Immersion;
 use resolved::{fluid_forces, forced_cell_forces, Projection, ProjectionReport};
 use void_fraction::{void_fraction, CellIndex, VoidFraction};
+use wetting::Wetting;
 
 /// Why the coupling cannot start or go on.
 #[derive(Debug, thiserror::Error)]
@@ -95,6 +97,9 @@ pub struct ResolvedCoupling {
     pub stats: CouplingStats,
     /// In a two-phase flow: the phases and the fluid the particles displace.
     immersion: Option<(crate::interface::free_surface::Phases, Immersion)>,
+    /// `[coupling.capillary]`: the liquid fraction extended into the particles with their
+    /// contact angle, and the capillary force ([`wetting`]).
+    pub wetting: Option<Wetting>,
 }
 
 /// Mean edge $V^{1/3}$ of the cells whose centres lie inside the particles at the start:
@@ -209,6 +214,7 @@ impl ResolvedCoupling {
             last: None,
             stats: CouplingStats::default(),
             immersion: None,
+            wetting: Wetting::from_case(case, rank),
         };
         coupling.update_void_fraction(mesh, dem)?;
         Ok(Some(coupling))
@@ -225,10 +231,11 @@ impl ResolvedCoupling {
         dem: &Dem,
     ) -> Option<immersion::ImmersionReport> {
         let phases = fs.phases?;
+        let wetting = self.wetting.is_some();
         let (_, im) = self
             .immersion
-            .get_or_insert_with(|| (phases, Immersion::default()));
-        Some(im.update(
+            .get_or_insert_with(|| (phases, Immersion::new(wetting)));
+        let report = im.update(
             mesh,
             &self.index,
             gravity,
@@ -238,7 +245,28 @@ impl ResolvedCoupling {
             dem,
             self.h_p,
             fs.stats.initial_volume,
-        ))
+        );
+        // [capillary] The interface continued inside at each particle's contact angle,
+        // from the last step's (Eqs. 19-33).
+        if let Some(w) = self.wetting.as_mut() {
+            w.extend(mesh, &mut fs.alpha, &self.vf, dem);
+        }
+        Some(report)
+    }
+
+    /// With `[coupling.capillary]`, after the surface-tension force of the step is set:
+    /// the virtual interface's part taken out of the flow and kept as the particles'
+    /// capillary load ([`Wetting::take_virtual_force`]). Collective.
+    pub fn take_capillary(
+        &mut self,
+        mesh: &Mesh,
+        flow: &mut Flow,
+        alpha: &crate::fields::ScalarField,
+        dem: &Dem,
+    ) {
+        if let Some(w) = self.wetting.as_mut() {
+            w.take_virtual_force(mesh, flow, alpha, &self.vf, dem);
+        }
     }
 
     /// The mass of the fluid each particle displaces, in storage order (a two-phase
@@ -280,10 +308,16 @@ impl ResolvedCoupling {
             .try_normalize(0.0)
             .unwrap_or_default();
         let immersion = self.immersion.as_ref().map(|(_, im)| im);
+        let wetting = self.wetting.is_some();
         let free_fluid = |i: usize, c: usize| {
             let Some(a) = alpha else { return false };
             let a = a[c];
             let cut = a > CONTACT_LINE_EPSILON && a < 1.0 - CONTACT_LINE_EPSILON;
+            // With the contact angle the interface inside is the extension's, wherever
+            // the contact line is: its cut cells outside the particle are free.
+            if wetting {
+                return cut && vf.eps[c] >= 0.5;
+            }
             let h = mesh.cell_volume[c].cbrt();
             let z = (mesh.cell_centre[c] - p.x[i]).dot(&up);
             let Some((below, above_waterline)) = immersion
@@ -353,6 +387,17 @@ impl ResolvedCoupling {
         };
         if self.settings.virtual_mass > 0.0 {
             self.set_virtual_mass(mesh, flow, dem, dt, step);
+        }
+        // [capillary] The capillary load of the virtual interface (Eqs. 36-41).
+        let mut force = force;
+        let mut torque = torque;
+        if let Some(w) = &self.wetting {
+            for k in 0..force.len() {
+                if let Some((f, t)) = w.load(dem.particles.id[k]) {
+                    force[k] += f;
+                    torque[k] += t;
+                }
+            }
         }
         let p = &mut dem.particles;
         for k in 0..p.len() {
@@ -527,6 +572,26 @@ impl Effect for ResolvedCoupling {
             "phi_r_iterations".into(),
             self.stats.phi_r_iterations as f64,
         );
+        if let Some(w) = &self.wetting {
+            let s = &w.stats;
+            m.insert("wetting_extensions".into(), s.steps as f64);
+            if s.steps > 0 {
+                m.insert(
+                    "wetting_mean_iterations".into(),
+                    s.iterations as f64 / s.steps as f64,
+                );
+            }
+            m.insert("wetting_max_iterations".into(), s.max_iterations as f64);
+            m.insert("wetting_unconverged_steps".into(), s.unconverged as f64);
+            // The fluid's liquid volume after an extension less before, largest, relative.
+            m.insert("wetting_volume_error".into(), s.max_volume_error);
+            if let Some((_, f, t)) = w.force.first() {
+                for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+                    m.insert(format!("capillary_force_{axis}"), f[k]);
+                    m.insert(format!("capillary_torque_{axis}"), t[k]);
+                }
+            }
+        }
         if let Some((_, im)) = &self.immersion {
             // The fluid's liquid volume the liquid set inside the particles changed and
             // the correction could not put back, largest per step, relative.

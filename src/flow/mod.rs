@@ -519,6 +519,12 @@ impl Flow {
         Some(f)
     }
 
+    /// The surface-tension face force of the coming step (per unit $(V/a_P)_f$), to
+    /// change before the step (`None` without surface tension).
+    pub fn surface_force_mut(&mut self) -> Option<&mut Vec<f64>> {
+        self.mixture.as_mut()?.surface_force.as_mut()
+    }
+
     /// Density on boundary face `k` (indexed like boundary values) [kg/m³].
     pub fn boundary_density(&self, k: usize) -> f64 {
         self.mixture
@@ -751,7 +757,7 @@ impl Flow {
     /// The cell vectors of owned cells whose face-normal components times $|\mathbf S_f|$
     /// are `face` (OpenFOAM's `fvc::reconstruct`): $(\sum_f\mathbf S_f\mathbf S_f^T/|\mathbf S_f|)^{-1}
     /// \sum_f \mathbf S_f\,F_f/|\mathbf S_f|$, exact for a uniform vector.
-    fn reconstruct(&self, mesh: &Mesh, face: &[f64]) -> Vec<Vec3> {
+    pub fn reconstruct(&self, mesh: &Mesh, face: &[f64]) -> Vec<Vec3> {
         let mx = self
             .mixture
             .as_ref()

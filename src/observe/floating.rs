@@ -14,6 +14,11 @@
 //! `archimedes_depth_error`, their difference over the diameter; `heave_amplitude_first`
 //! and `heave_amplitude_last`, the largest distance from the final height over the first
 //! and the last fifth of the run.
+//!
+//! **With a contact angle** (`[coupling.capillary]`): the vanishing-Bond equilibrium
+//! puts the centre $-R\cos\theta$ above the waterline (the flat interface meets the
+//! sphere at $\theta$, `float_bo0_limits.csv`), $\theta$ particle 0's material's; reported:
+//! `contact_angle_height` and `contact_angle_height_error`, their difference over $R$.
 
 use std::path::Path;
 
@@ -27,6 +32,8 @@ use crate::step::Effects;
 pub struct FloatingObserver {
     down: Vec3,
     history: Vec<(f64, f64)>,
+    /// The contact angle of each material [degrees] (`[coupling.capillary]`).
+    angles: Option<Vec<f64>>,
 }
 
 impl FloatingObserver {
@@ -35,9 +42,17 @@ impl FloatingObserver {
         case.file.coupling.as_ref()?;
         case.free_surface.as_ref()?.gas?;
         let down = Vec3::from(case.flow.as_ref()?.gravity).try_normalize(0.0)?;
+        let wetting = case.file.coupling.as_ref()?.capillary.is_some();
+        let angles = case.file.particles.as_ref().filter(|_| wetting).map(|p| {
+            p.material
+                .iter()
+                .map(|m| m.get_ref().contact_angle.unwrap_or(90.0))
+                .collect()
+        });
         Some(FloatingObserver {
             down,
             history: Vec::new(),
+            angles,
         })
     }
 }
@@ -113,7 +128,15 @@ impl Observer for FloatingObserver {
         let above = x.dot(&up) - waterline;
         metrics.insert("particle0_height_above_waterline".into(), above);
         metrics.insert("waterline_height".into(), waterline);
-        if rho_p > ph.rho_g && rho_p < ph.rho_l {
+        if let Some(angles) = &self.angles {
+            let theta = angles[dem.particles.material[k] as usize].to_radians();
+            let expected = -r * theta.cos();
+            metrics.insert("contact_angle_height".into(), expected);
+            metrics.insert(
+                "contact_angle_height_error".into(),
+                (above - expected).abs() / r,
+            );
+        } else if rho_p > ph.rho_g && rho_p < ph.rho_l {
             let v_l = volume * (rho_p - ph.rho_g) / (ph.rho_l - ph.rho_g);
             let expected = r - cap_height(r, v_l);
             metrics.insert("archimedes_height".into(), expected);

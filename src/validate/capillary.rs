@@ -115,6 +115,7 @@ pub fn run_validation(
             false,
         ));
     }
+    free_spheres(out, cases, &reference, quick, comm, &mut rows)?;
     let plot = if rank == 0 {
         let path = out.join("capillary.png");
         crate::io::plot::plot_lines(
@@ -130,7 +131,10 @@ pub fn run_validation(
     };
     let description = "the meniscus of a pool at a vertical plate (2D slab, l_c = 1, density \
                        ratio 100) against the exact plate solution of \
-                       meniscus_plate_fibre.csv at 30, 60 and 120 deg"
+                       meniscus_plate_fibre.csv at 30, 60 and 120 deg; a free sphere at a \
+                       flat interface at vanishing Bond number against its equilibrium \
+                       height -R cos(theta) (float_bo0_limits.csv) with Models A and B and \
+                       the contact-line force"
         .to_string();
     finish(
         "capillary",
@@ -139,3 +143,89 @@ pub fn run_validation(
         (rank == 0).then_some(out),
     )
 }
+
+/// The free sphere at vanishing Bond number (`cases/capillary/free_sphere.toml`): its
+/// height above the waterline at the end against `float_bo0_limits.csv`'s
+/// $-R\cos\theta$ (0.05 R) for 30°–120° with Model B, and at 60° with Model A and with the
+/// contact-line force; the extension's volume error (1e-12) and its pseudo-time steps.
+/// `--quick`: 60° with Model B at 4 cells per radius.
+fn free_spheres(
+    out: &Path,
+    cases: &Path,
+    reference: &Path,
+    quick: bool,
+    comm: &SimpleCommunicator,
+    rows: &mut Vec<Row>,
+) -> Result<(), String> {
+    let limits = table(
+        reference,
+        "float_bo0_limits.csv",
+        None,
+        &["theta_deg", "zs_eq_over_R"],
+    )?;
+    let path = cases.join("capillary/free_sphere.toml");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let runs: &[(u32, &str, &str, u32)] = if quick {
+        &[(60, "b", "csf", 4)]
+    } else {
+        &[
+            (30, "b", "csf", N_SPHERE),
+            (45, "b", "csf", N_SPHERE),
+            (60, "b", "csf", N_SPHERE),
+            (90, "b", "csf", N_SPHERE),
+            (120, "b", "csf", N_SPHERE),
+            (60, "a", "csf", N_SPHERE),
+            (60, "b", "ccf", N_SPHERE),
+        ]
+    };
+    for &(theta, model, force, n) in runs {
+        let expected = limits
+            .iter()
+            .find(|r| (r[0] - theta as f64).abs() < 1e-9)
+            .map(|r| r[1])
+            .ok_or_else(|| format!("float_bo0_limits.csv: no row for {theta} deg"))?;
+        let edited = text
+            .replace(
+                "contact_angle = 60.0",
+                &format!("contact_angle = {theta}.0"),
+            )
+            .replace(
+                "model = \"b\"",
+                &format!("model = \"{model}\"\nforce = \"{force}\""),
+            );
+        let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
+        let tag = format!("sphere{theta}-{model}-{force}-N{n}");
+        let (m, wall, cells) = run_case(&case, n, None, out, &tag, comm)?;
+        let what = format!(
+            "free sphere, {theta} deg, model {}, {}, {n} cells per radius ({cells} cells)",
+            model.to_uppercase(),
+            force.to_uppercase()
+        );
+        let got = get(&m, "particle0_height_above_waterline", &what)?;
+        rows.push(Row {
+            label: format!("{what}: centre above the waterline at rest [R] against -R cos(theta)"),
+            value: got,
+            reference: expected,
+            error: (got - expected).abs(),
+            tolerance: 0.05,
+            wall_s: wall,
+        });
+        let volume = get(&m, "wetting_volume_error", &what)?;
+        let iterations = get(&m, "wetting_mean_iterations", &what)?;
+        rows.push(Row {
+            label: format!(
+                "{what}: the fluid's liquid volume after each extension less before, \
+                 largest, relative ({iterations:.1} pseudo-time steps per extension)"
+            ),
+            value: volume,
+            reference: 0.0,
+            error: volume,
+            tolerance: 1e-12,
+            wall_s: 0.0,
+        });
+    }
+    Ok(())
+}
+
+/// Cells per sphere radius of the free-sphere rows.
+const N_SPHERE: u32 = 6;

@@ -1,0 +1,535 @@
+//! The immersed free surface: the liquid fraction continued inside the particles so that
+//! the interface meets each particle at its material's contact angle, and the capillary
+//! force and torque that virtual interface carries (paper section 2.4, Eqs. 19–41).
+//!
+//! **The extension.** Inside the particles ($\epsilon_f < 0.5$, the paper's "true particle
+//! domain") $\alpha$ is the steady state of a pseudo-time transport
+//! $\partial_\tau\alpha + \mathbf w\cdot\nabla\alpha = 0$ whose steady state is
+//! $\mathbf n_s\cdot\hat{\mathbf n}_\alpha = \cos\theta$ ($\hat{\mathbf n}_\alpha = \nabla\alpha/|\nabla\alpha|$ points
+//! into the liquid, $\mathbf n_s$ is the inward normal of the solid, $\theta$ measured in the
+//! liquid), with the fluid's cells ($\epsilon_f \ge 0.5$) as fixed data:
+//! - Model B (Fujita et al. 2015, Eq. 24):
+//!   $\partial_\tau\alpha + \epsilon_s\mathbf n_s\cdot\nabla\alpha = \epsilon_s|\nabla\alpha|\cos\theta$, i.e.
+//!   $\mathbf w = \epsilon_s(\mathbf n_s - \cos\theta\,\hat{\mathbf n}_\alpha)$;
+//! - Model A (Nguyen et al. 2021, Eqs. 19–23): $\mathbf w = \mathbf t_e$ with
+//!   $\mathbf t_s = (\nabla\alpha - (\mathbf n_s\cdot\nabla\alpha)\mathbf n_s)/|\cdot|$,
+//!   $\mathbf n_e = \mathbf n_s\cos\theta + \mathbf t_s\sin\theta$,
+//!   $\mathbf t_e = (\mathbf n_s - (\mathbf n_e\cdot\mathbf n_s)\mathbf n_e)/|\cdot|$. The paper's Eqs. 20
+//!   and 23 normalise each term separately, which gives vectors that are neither unit nor
+//!   tangent ($\mathbf t_e\cdot\mathbf n_e = \cos\theta - 1$); the projections are normalised
+//!   as a whole here.
+//!
+//! Both velocities point into the solid ($\mathbf w\cdot\mathbf n_s \ge 0$), so the fluid's
+//! interface is carried inwards along them. Choices:
+//! - the pseudo-time equation is solved over every cell the particle touches
+//!   ($\epsilon_f < 1$, its surface cells included) with the pure fluid cells as data, and
+//!   its result kept only in the true particle domain $\epsilon_f < 0.5$; the surface cells
+//!   keep their fluid. Solved in $\epsilon_f < 0.5$ alone, the first-order transport
+//!   continues the fluid's interface straight for about a cell before it turns to the
+//!   angle, so the virtual interface leaves the contact line at the fluid's own angle: a
+//!   free sphere at vanishing Bond number then stops anywhere within 0.04–0.08 R of its
+//!   equilibrium at 4–6 cells per radius (a dead band, measured with 90° started at
+//!   equilibrium); solved over the surface cells, the angle is in place at the particle's
+//!   surface;
+//! - $\mathbf n_s$ is the exact inward normal of the sphere, $(\mathbf X - \mathbf x)/|\mathbf X - \mathbf x|$:
+//!   Eq. 22's $\nabla\epsilon_s/|\nabla\epsilon_s|$ has no direction where $\epsilon_s = 1$, which is
+//!   all of the particle but its surface cells;
+//! - $\mathbf w\cdot\nabla\alpha$ is upwinded cell by cell,
+//!   $(\mathbf w\cdot\nabla\alpha)_c = \frac1{V_c}\sum_{f:\,\mathbf w\cdot\mathbf S_f < 0}(\mathbf w\cdot\mathbf S_f)(\alpha_{nb} - \alpha_c)$
+//!   ($\mathbf S_f$ outward), with a local pseudo-time step $\Delta\tau_c = C V_c/\sum_{in}|\mathbf w\cdot\mathbf S_f|$,
+//!   $C = 0.9$: each pseudo-step is a convex combination, so $\alpha$ stays in [0, 1] and
+//!   the bound (Eq. 27) never acts; $\hat{\mathbf n}_\alpha$ from the Gauss gradient. Only the
+//!   steady state matters, so the local step changes nothing but the iteration count;
+//! - the face-area average of the advective term (Eqs. 25–26) is optional
+//!   (`filter_passes`, default 0): it replaces Nguyen's diffusion step in the paper, and
+//!   it is not needed for stability with the upwind term;
+//! - **convergence** (the paper gives no pseudo-time step, count or criterion): the
+//!   pseudo-steps stop when no cell's $\alpha$ changes by more than `tolerance` in one, or
+//!   at `max_iterations` (counted in `wetting_unconverged_steps`). Each pseudo-step is
+//!   Jacobi (all cells from the previous iterate), so the result does not depend on the
+//!   partition. Information crosses a cell per pseudo-step: a particle of $n$ cells per
+//!   radius needs about $n$ steps from a flat start; from the last step's field, fewer.
+//!
+//! **Volume (Eqs. 28–33).** The extension changes the fluid's liquid volume
+//! $V = \sum\epsilon_f\alpha V_c$ (Eq. 28–29) through the cells with $0 < \epsilon_f < 0.5$; the change is
+//! taken back from the fluid's interface cells by [`super::immersion::give_back`], exactly
+//! (to round-off), without a clamp. $V_{before}$ is taken right before the extension,
+//! after the step's evaporation, so the evaporated volume (Eq. 30) does not enter Eq. 31
+//! (the paper's Eqs. 31–32 also carry opposite signs: with them a spurious gain would be
+//! doubled).
+//!
+//! **Capillary force (Eqs. 36–41).** With `force = "csf"` the capillary force and torque
+//! on particle $i$ are those of the surface-tension force over its cells,
+//! $\mathbf F_{cp} = \sum_{c:\,\epsilon_f<0.5}\mathbf F_{st,c}V_c$,
+//! $\mathbf M_{cp} = \sum(\mathbf x_c - \mathbf X_i)\times\mathbf F_{st,c}V_c$ (Eqs. 36–39), with $\mathbf F_{st,c}$
+//! the cell reconstruction of the balanced face force the flow itself uses (so no
+//! spurious cell force enters that the flow does not see: this is the sense in which the
+//! paper's Eq. 38 filters it). With `force = "ccf"` the contact-line force of Washino et
+//! al. 2013 (Eqs. 40–41) in its place:
+//! $\mathbf F_{ccf} = -\sigma\,\mathbf t_c\,(\nabla\alpha\cdot\mathbf t_s)(\nabla\epsilon_s\cdot\mathbf n_s)$
+//! per unit volume with $\mathbf t_c = (\mathbf n_s - (\hat{\mathbf n}_\alpha\cdot\mathbf n_s)\hat{\mathbf n}_\alpha)/|\cdot|$:
+//! $\mathbf t_c$ lies in the interface and points into the solid, so the pull on the solid
+//! is $-\sigma\mathbf t_c$ per unit length of contact line (a wetted Wilhelmy plate is pulled
+//! down by $\sigma\cos\theta$); the product of the two gradients is the line delta. The
+//! paper's Eq. 41 lost its minus sign and leaves $\mathbf n_c$ undefined: here it is
+//! $\hat{\mathbf n}_\alpha$.
+//!
+//! Periodic images of a particle are not extended (as in [`super::void_fraction`]).
+
+use super::immersion::give_back;
+use super::void_fraction::VoidFraction;
+use crate::case::{CapillaryForce, CapillarySection, Case, WettingModel};
+use crate::fields::ScalarField;
+use crate::flow::Flow;
+use crate::mesh::{Mesh, Vec3};
+use crate::particles::dem::Dem;
+
+/// The share of the largest monotone pseudo-time step taken.
+const COURANT: f64 = 0.9;
+
+/// The extension and the capillary force of `[coupling.capillary]`.
+#[derive(Debug)]
+pub struct Wetting {
+    /// The case's settings.
+    pub settings: CapillarySection,
+    /// $(\cos\theta, \sin\theta)$ of each material, by material index.
+    angle: Vec<(f64, f64)>,
+    /// $\sigma$ [N/m].
+    sigma: f64,
+    next: Vec<f64>,
+    term: Vec<f64>,
+    jump: Vec<f64>,
+    /// Figures over the run.
+    pub stats: WettingStats,
+    /// Capillary force and torque of the last step on each particle (id, F, M).
+    pub force: Vec<(u64, Vec3, Vec3)>,
+}
+
+/// Figures of the extension over a run.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WettingStats {
+    /// Extensions made.
+    pub steps: u64,
+    /// Pseudo-time steps over all extensions.
+    pub iterations: u64,
+    /// Most pseudo-time steps of one extension.
+    pub max_iterations: u32,
+    /// Extensions that stopped at `max_iterations`.
+    pub unconverged: u64,
+    /// Largest change of the fluid's liquid volume an extension left, relative to it.
+    pub max_volume_error: f64,
+}
+
+/// What one extension did.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WettingReport {
+    /// Pseudo-time steps taken.
+    pub iterations: u32,
+    /// The largest change of a cell in the last of them.
+    pub change: f64,
+    /// The fluid's liquid volume the extension changed before the correction [m³].
+    pub extension: f64,
+    /// The fluid's liquid volume after the correction less before, relative.
+    pub volume_error: f64,
+}
+
+/// The pseudo-time velocity $\mathbf w$ (module doc) of a cell with inward solid normal
+/// `n_s`, liquid-fraction gradient `grad`, solid fraction `eps_s` and contact angle
+/// `(cos, sin)`.
+pub fn velocity(model: WettingModel, n_s: Vec3, grad: Vec3, eps_s: f64, angle: (f64, f64)) -> Vec3 {
+    let (cos, sin) = angle;
+    let g = grad.norm();
+    match model {
+        WettingModel::B => {
+            if g > 0.0 {
+                eps_s * (n_s - cos * grad / g)
+            } else {
+                eps_s * n_s
+            }
+        }
+        WettingModel::A => {
+            let tangent = grad - n_s.dot(&grad) * n_s;
+            let Some(t_s) = tangent.try_normalize(1e-12 * g.max(f64::MIN_POSITIVE)) else {
+                return n_s;
+            };
+            let n_e = n_s * cos + t_s * sin;
+            (n_s - n_e.dot(&n_s) * n_e)
+                .try_normalize(0.0)
+                .unwrap_or(n_s)
+        }
+    }
+}
+
+/// Gauss gradient of `alpha` (linear interpolation, boundary values on boundary faces) in
+/// cell `c`.
+fn gradient(mesh: &Mesh, alpha: &ScalarField, c: usize) -> Vec3 {
+    gauss(
+        mesh,
+        &alpha.values,
+        |f| alpha.boundary[f - mesh.n_internal],
+        c,
+    )
+}
+
+/// Gauss gradient in cell `c` of the cell values `v` with `boundary(f)` on boundary face
+/// `f`.
+fn gauss(mesh: &Mesh, v: &[f64], boundary: impl Fn(usize) -> f64, c: usize) -> Vec3 {
+    let mut g = Vec3::zeros();
+    for &f in mesh.faces_of(c) {
+        let s = mesh.face_area[f];
+        if f < mesh.n_internal {
+            let (o, n, w) = (mesh.owner[f], mesh.neighbour[f], mesh.weight[f]);
+            let a = w * v[o] + (1.0 - w) * v[n];
+            g += if o == c { s * a } else { -s * a };
+        } else {
+            g += s * boundary(f);
+        }
+    }
+    g / mesh.cell_volume[c]
+}
+
+impl Wetting {
+    /// The case's wetting, if `[coupling.capillary]` is given: each material's contact
+    /// angle (default 90°), logged.
+    pub fn from_case(case: &Case, rank: usize) -> Option<Wetting> {
+        let settings = case.file.coupling.as_ref()?.capillary?;
+        let sigma = case.file.free_surface.as_ref()?.surface_tension?;
+        let materials = &case.file.particles.as_ref()?.material;
+        let angle = materials
+            .iter()
+            .map(|m| {
+                let t = m.get_ref().contact_angle.unwrap_or(90.0).to_radians();
+                (t.cos(), t.sin())
+            })
+            .collect();
+        for m in materials {
+            let m = m.get_ref();
+            crate::log0!(
+                rank,
+                "meniscus: capillary: material `{}` contact angle {}° (model {:?}, force {:?}, {} filter passes, pseudo-time to a change below {:.1e} or {} steps)",
+                m.name,
+                m.contact_angle.unwrap_or(90.0),
+                settings.model,
+                settings.force,
+                settings.filter_passes,
+                settings.tolerance,
+                settings.max_iterations
+            );
+        }
+        Some(Wetting {
+            settings,
+            angle,
+            sigma,
+            next: Vec::new(),
+            term: Vec::new(),
+            jump: Vec::new(),
+            stats: WettingStats::default(),
+            force: Vec::new(),
+        })
+    }
+
+    /// Extends `alpha` into the particles (module doc) and puts back the fluid's liquid
+    /// volume; `vf` is the void fraction of the current positions. Collective.
+    pub fn extend(
+        &mut self,
+        mesh: &Mesh,
+        alpha: &mut ScalarField,
+        vf: &VoidFraction,
+        dem: &Dem,
+    ) -> WettingReport {
+        use mpi::collective::SystemOperation;
+        use mpi::traits::CommunicatorCollectives;
+        let eps = &vf.eps;
+        let fluid_volume = |alpha: &ScalarField| -> f64 {
+            let own: f64 = (0..mesh.n_owned)
+                .map(|c| eps[c] * alpha.values[c] * mesh.cell_volume[c])
+                .sum();
+            let mut all = 0.0;
+            mesh.comm
+                .all_reduce_into(&own, &mut all, SystemOperation::sum());
+            all
+        };
+        // The owned cells of the extension (every cell the particle touches) and their
+        // particle.
+        let cells: Vec<(usize, usize)> = vf
+            .touched()
+            .iter()
+            .filter(|&&c| c < mesh.n_owned && eps[c] < 1.0 && vf.owner_particle[c] != u32::MAX)
+            .map(|&c| (c, vf.owner_particle[c] as usize))
+            .collect();
+        mesh.exchange(&mut alpha.values, 1);
+        let before = fluid_volume(alpha);
+        let kept: Vec<(usize, f64)> = cells
+            .iter()
+            .filter(|&&(c, _)| eps[c] >= 0.5)
+            .map(|&(c, _)| (c, alpha.values[c]))
+            .collect();
+        self.next.resize(cells.len(), 0.0);
+        self.term.resize(mesh.n_local(), 0.0);
+        let mut report = WettingReport::default();
+        let tol = self.settings.tolerance;
+        (report.iterations, report.change) = self.march(mesh, alpha, &cells, eps, dem, tol);
+        for &(c, a) in &kept {
+            alpha.values[c] = a;
+        }
+        mesh.exchange(&mut alpha.values, 1);
+        // Eqs. 28-33: the fluid's liquid volume put back.
+        let after = fluid_volume(alpha);
+        report.extension = after - before;
+        give_back(mesh, alpha, eps, after - before, &mut self.jump);
+        mesh.exchange(&mut alpha.values, 1);
+        alpha.update_boundary(mesh);
+        let now = fluid_volume(alpha);
+        report.volume_error = if before > 0.0 {
+            (now - before).abs() / before
+        } else {
+            0.0
+        };
+        let s = &mut self.stats;
+        s.steps += 1;
+        s.iterations += report.iterations as u64;
+        s.max_iterations = s.max_iterations.max(report.iterations);
+        if report.change > self.settings.tolerance {
+            s.unconverged += 1;
+        }
+        s.max_volume_error = s.max_volume_error.max(report.volume_error);
+        report
+    }
+
+    /// Pseudo-time steps of the extension of `field` over `cells` until no cell changes
+    /// by more than `tolerance`: (steps, the last largest change). Collective.
+    #[allow(clippy::too_many_arguments)]
+    fn march(
+        &mut self,
+        mesh: &Mesh,
+        field: &mut ScalarField,
+        cells: &[(usize, usize)],
+        eps: &[f64],
+        dem: &Dem,
+        tolerance: f64,
+    ) -> (u32, f64) {
+        use mpi::collective::SystemOperation;
+        use mpi::traits::CommunicatorCollectives;
+        let p = &dem.particles;
+        let inside = |c: usize| eps[c] < 1.0;
+        let mut done = (0, 0.0);
+        for it in 1..=self.settings.max_iterations {
+            // The upwind advective term and the local pseudo-time step.
+            let mut steps = Vec::with_capacity(cells.len());
+            for &(c, i) in cells {
+                let to_centre = p.x[i] - mesh.cell_centre[c];
+                let Some(n_s) = to_centre.try_normalize(1e-9 * p.radius[i]) else {
+                    steps.push(0.0);
+                    self.term[c] = 0.0;
+                    continue;
+                };
+                let grad = gradient(mesh, field, c);
+                let angle = self.angle[p.material[i] as usize];
+                let w = velocity(self.settings.model, n_s, grad, 1.0 - eps[c], angle);
+                let (mut inflow, mut sum) = (0.0, 0.0);
+                let a_c = field.values[c];
+                for &f in mesh.faces_of(c) {
+                    let (s, nb) = if f < mesh.n_internal {
+                        let o = mesh.owner[f];
+                        if o == c {
+                            (mesh.face_area[f], field.values[mesh.neighbour[f]])
+                        } else {
+                            (-mesh.face_area[f], field.values[o])
+                        }
+                    } else {
+                        (mesh.face_area[f], field.boundary[f - mesh.n_internal])
+                    };
+                    let q = w.dot(&s);
+                    if q < 0.0 {
+                        inflow -= q;
+                        sum -= q * (nb - a_c);
+                    }
+                }
+                let v = mesh.cell_volume[c];
+                // w . grad(alpha) = -sum / V; the step dtau = C V / inflow.
+                self.term[c] = -sum / v;
+                steps.push(if inflow > 0.0 {
+                    COURANT * v / inflow
+                } else {
+                    0.0
+                });
+            }
+            // Eqs. 25-26: the face-area average of the advective term.
+            for _ in 0..self.settings.filter_passes {
+                mesh.exchange(&mut self.term, 1);
+                let filtered: Vec<f64> = cells
+                    .iter()
+                    .map(|&(c, _)| {
+                        let (mut num, mut den) = (0.0, 0.0);
+                        for &f in mesh.faces_of(c) {
+                            let s = mesh.face_area[f].norm();
+                            let other = if f >= mesh.n_internal {
+                                None
+                            } else if mesh.owner[f] == c {
+                                Some(mesh.neighbour[f])
+                            } else {
+                                Some(mesh.owner[f])
+                            };
+                            let t = match other {
+                                Some(o) if inside(o) => 0.5 * (self.term[c] + self.term[o]),
+                                _ => self.term[c],
+                            };
+                            num += t * s;
+                            den += s;
+                        }
+                        num / den
+                    })
+                    .collect();
+                for (&(c, _), t) in cells.iter().zip(filtered) {
+                    self.term[c] = t;
+                }
+            }
+            let mut change = 0.0f64;
+            for (k, &(c, _)) in cells.iter().enumerate() {
+                // Eq. 27: the bound (a no-op without the filter).
+                let a = (field.values[c] - steps[k] * self.term[c]).clamp(0.0, 1.0);
+                change = change.max((a - field.values[c]).abs());
+                self.next[k] = a;
+            }
+            for (k, &(c, _)) in cells.iter().enumerate() {
+                field.values[c] = self.next[k];
+            }
+            mesh.exchange(&mut field.values, 1);
+            let mut global = 0.0;
+            mesh.comm
+                .all_reduce_into(&change, &mut global, SystemOperation::max());
+            done = (it, global);
+            if global <= tolerance {
+                break;
+            }
+        }
+        done
+    }
+
+    /// Takes the virtual interface's surface tension out of the flow and makes it the
+    /// particles' capillary load (module doc): the face force on every face of a cell
+    /// inside a particle ($\epsilon_f < 0.5$) is removed from `flow`; with `force = "csf"`
+    /// the removed face forces, reconstructed to their cells and summed with each cell's
+    /// volume, are the force and torque (Eqs. 36–39), with `"ccf"` the contact-line
+    /// force (Eqs. 40–41). Kept in `force`. Collective.
+    pub fn take_virtual_force(
+        &mut self,
+        mesh: &Mesh,
+        flow: &mut Flow,
+        alpha: &ScalarField,
+        vf: &VoidFraction,
+        dem: &Dem,
+    ) {
+        use mpi::collective::SystemOperation;
+        use mpi::traits::CommunicatorCollectives;
+        let Some(st) = flow.surface_force_mut() else {
+            return;
+        };
+        let eps = &vf.eps;
+        let mut removed = vec![0.0; mesh.n_faces()];
+        for f in 0..mesh.n_faces() {
+            let inside =
+                eps[mesh.owner[f]] < 0.5 || (f < mesh.n_internal && eps[mesh.neighbour[f]] < 0.5);
+            if inside && st[f] != 0.0 {
+                removed[f] = std::mem::take(&mut st[f]);
+            }
+        }
+        let cells = flow.reconstruct(mesh, &removed);
+        let p = &dem.particles;
+        let np = p.len();
+        // Per particle: force, torque.
+        let mut acc = vec![0.0; 6 * np];
+        let mut add = |i: usize, r: Vec3, f: Vec3| {
+            let m = r.cross(&f);
+            for k in 0..3 {
+                acc[6 * i + k] += f[k];
+                acc[6 * i + 3 + k] += m[k];
+            }
+        };
+        match self.settings.force {
+            CapillaryForce::Csf => {
+                for &c in vf.touched() {
+                    let i = vf.owner_particle[c];
+                    if c < mesh.n_owned && i != u32::MAX && cells[c] != Vec3::zeros() {
+                        let i = i as usize;
+                        add(
+                            i,
+                            mesh.cell_centre[c] - p.x[i],
+                            cells[c] * mesh.cell_volume[c],
+                        );
+                    }
+                }
+            }
+            CapillaryForce::Ccf => {
+                // The solid fraction, its boundary values those of the cell beside.
+                let eps_s: Vec<f64> = eps.iter().map(|e| 1.0 - e).collect();
+                for &c in vf.touched() {
+                    let i = vf.owner_particle[c];
+                    if c >= mesh.n_owned || i == u32::MAX {
+                        continue;
+                    }
+                    let i = i as usize;
+                    let r = mesh.cell_centre[c] - p.x[i];
+                    let Some(n_s) = (-r).try_normalize(1e-9 * p.radius[i]) else {
+                        continue;
+                    };
+                    let grad = gradient(mesh, alpha, c);
+                    let Some(n_c) = grad.try_normalize(0.0) else {
+                        continue;
+                    };
+                    let tangential = (grad - n_s.dot(&grad) * n_s).norm();
+                    let delta = gauss(mesh, &eps_s, |f| eps_s[mesh.owner[f]], c).dot(&n_s);
+                    let Some(t_c) = (n_s - n_c.dot(&n_s) * n_c).try_normalize(1e-12) else {
+                        continue;
+                    };
+                    if delta > 0.0 {
+                        let f = -self.sigma * t_c * tangential * delta * mesh.cell_volume[c];
+                        add(i, r, f);
+                    }
+                }
+            }
+        }
+        let mut total = vec![0.0; 6 * np];
+        mesh.comm
+            .all_reduce_into(&acc[..], &mut total[..], SystemOperation::sum());
+        let at = |k: usize| Vec3::new(total[k], total[k + 1], total[k + 2]);
+        self.force.clear();
+        self.force
+            .extend((0..np).map(|i| (p.id[i], at(6 * i), at(6 * i + 3))));
+    }
+
+    /// The capillary force and torque of the last step on particle `id`.
+    pub fn load(&self, id: u64) -> Option<(Vec3, Vec3)> {
+        self.force
+            .iter()
+            .find(|l| l.0 == id)
+            .map(|&(_, f, t)| (f, t))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Both models' velocities point into the solid, and their steady state is the
+    /// contact angle: w . grad(alpha) = 0 exactly when n_s . n_alpha = cos(theta).
+    #[test]
+    fn steady_state_is_the_contact_angle() {
+        let n_s = Vec3::new(0.0, 0.0, -1.0);
+        for deg in [30.0f64, 60.0, 90.0, 120.0, 150.0] {
+            let t = deg.to_radians();
+            let angle = (t.cos(), t.sin());
+            // The liquid normal at the angle (tilted towards +x).
+            let n = Vec3::new(t.sin(), 0.0, -t.cos());
+            assert!((n.dot(&n_s) - t.cos()).abs() < 1e-15);
+            for model in [WettingModel::A, WettingModel::B] {
+                let w = velocity(model, n_s, 3.0 * n, 0.8, angle);
+                assert!(w.dot(&(3.0 * n)).abs() < 1e-12, "{model:?} {deg}: {w}");
+                assert!(w.dot(&n_s) > 0.0, "{model:?} {deg}: inward");
+                // Off the angle the transport is not at rest.
+                let off = Vec3::new((t + 0.2).sin(), 0.0, -(t + 0.2).cos());
+                assert!(velocity(model, n_s, off, 0.8, angle).dot(&off).abs() > 1e-3);
+            }
+        }
+    }
+}
