@@ -114,8 +114,8 @@ fn bad_meniscus_input_names_the_key() {
 
 const FREE_SPHERE: &str = "cases/capillary/free_sphere.toml";
 
-/// The free sphere's case at 4 cells per radius until `end`, its angle `theta`, with
-/// `extra` lines added to `[coupling.capillary]`.
+/// The free sphere's case until `end`, its angle `theta`, released with its equator on
+/// the interface, with `extra` lines added to `[coupling.capillary]`.
 fn free_sphere(
     d: &std::path::Path,
     name: &str,
@@ -219,4 +219,80 @@ fn free_sphere_one_and_two_ranks_agree() {
         metric(&one, "wetting_mean_iterations"),
         metric(&two, "wetting_mean_iterations")
     );
+}
+
+/// Goal: with the contact angle on, the hard cases stay sound at 4 cells per radius: a
+/// sphere pulled out of the liquid completely (prescribed, 1 R per capillary time), one
+/// entering it from the gas at speed (Weber number 1, 120 degrees), two spheres touching
+/// at the interface, a gas 1000 times lighter than the liquid, a sphere a tenth of the
+/// liquid's density. Each: every figure finite, the liquid fraction in [0, 1] to 1e-9, the
+/// liquid volume kept to 1e-10 per step by the transport and to 1e-12 by the extension,
+/// which converges every step (1e-6), but for the touching pair: the cells between the
+/// two spheres feed each other's extension, which then needs 128 pseudo-steps on average
+/// and stops at 200 in 30 of 209 steps with a largest last change of 9e-5 (measured; it
+/// is held below 1e-4 here).
+#[test]
+fn hard_cases_with_a_contact_angle_stay_stable() {
+    let d = tmpdir("capillary_hard");
+    let cases: [(&str, Edit); 5] = [
+        ("pulled out of the liquid", |t| {
+            t.replace("H = 5,", "H = 6,").replace(
+                "positions = [[2.0, 2.0, 2.23]]",
+                "positions = [[2.0, 2.0, 2.3]]\nvelocities = [[0.0, 0.0, 1.0]]\nprescribed = true",
+            )
+        }),
+        ("entering at speed", |t| {
+            t.replace("contact_angle = 60.0", "contact_angle = 120.0")
+                .replace(
+                    "positions = [[2.0, 2.0, 2.23]]",
+                    "positions = [[2.0, 2.0, 3.7]]\nvelocities = [[0.0, 0.0, -1.0]]",
+                )
+                .replace("density = 1.0\nyoungs", "density = 2.0\nyoungs")
+        }),
+        ("two touching at the interface", |t| {
+            t.replace("L = 4,", "L = 6,").replace(
+                "positions = [[2.0, 2.0, 2.23]]",
+                "positions = [[2.0, 3.0, 2.53], [4.0, 3.0, 2.53]]",
+            )
+        }),
+        ("density ratio 1000", |t| {
+            t.replace("density = 0.01", "density = 0.001")
+                .replace("viscosity = 0.0005", "viscosity = 0.00005")
+        }),
+        ("a tenth of the liquid's density", |t| {
+            t.replace("density = 1.0\nyoungs", "density = 0.1\nyoungs")
+        }),
+    ];
+    for (k, (what, edit)) in cases.iter().enumerate() {
+        let c = edited(FREE_SPHERE, &d, &format!("case{k}.toml"), |t| {
+            edit(t.replace("end_time = 16.0", "end_time = 2.0"))
+        });
+        let base = std::fs::read_to_string(root().join(FREE_SPHERE)).unwrap();
+        assert_ne!(edit(base.clone()), base, "{what}: the edit changed nothing");
+        let s = run_case(&c, "N=4", 1, &d.join(format!("out{k}")));
+        let (lo, hi) = (metric(&s, "alpha_min"), metric(&s, "alpha_max"));
+        assert!(
+            lo >= -1e-9 && hi <= 1.0 + 1e-9,
+            "{what}: alpha in [{lo}, {hi}]"
+        );
+        let dv = metric(&s, "volume_change_per_step");
+        assert!(dv <= 1e-10, "{what}: volume change per step {dv}");
+        let dw = metric(&s, "wetting_volume_error");
+        assert!(
+            dw <= 1e-12,
+            "{what}: the extension changed the liquid by {dw}"
+        );
+        if what.starts_with("two") {
+            let left = metric(&s, "wetting_unconverged_change");
+            assert!(left <= 1e-4, "{what}: the extension stopped {left} short");
+        } else {
+            assert_eq!(metric(&s, "wetting_unconverged_steps"), 0.0, "{what}");
+        }
+        for (key, v) in s["metrics"].as_object().unwrap() {
+            assert!(
+                v.as_f64().is_some_and(f64::is_finite),
+                "{what}: metric {key} = {v}"
+            );
+        }
+    }
 }

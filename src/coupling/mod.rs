@@ -583,6 +583,7 @@ impl Effect for ResolvedCoupling {
             }
             m.insert("wetting_max_iterations".into(), s.max_iterations as f64);
             m.insert("wetting_unconverged_steps".into(), s.unconverged as f64);
+            m.insert("wetting_unconverged_change".into(), s.unconverged_change);
             // The fluid's liquid volume after an extension less before, largest, relative.
             m.insert("wetting_volume_error".into(), s.max_volume_error);
             if let Some((_, f, t)) = w.force.first() {

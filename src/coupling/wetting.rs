@@ -116,6 +116,9 @@ pub struct WettingStats {
     pub max_iterations: u32,
     /// Extensions that stopped at `max_iterations`.
     pub unconverged: u64,
+    /// The largest change of a cell in the last pseudo-time step of an extension that
+    /// stopped at `max_iterations` (0 if none did).
+    pub unconverged_change: f64,
     /// Largest change of the fluid's liquid volume an extension left, relative to it.
     pub max_volume_error: f64,
 }
@@ -291,6 +294,7 @@ impl Wetting {
         s.max_iterations = s.max_iterations.max(report.iterations);
         if report.change > self.settings.tolerance {
             s.unconverged += 1;
+            s.unconverged_change = s.unconverged_change.max(report.change);
         }
         s.max_volume_error = s.max_volume_error.max(report.volume_error);
         report

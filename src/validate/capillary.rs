@@ -184,10 +184,16 @@ fn free_spheres(
             .find(|r| (r[0] - theta as f64).abs() < 1e-9)
             .map(|r| r[1])
             .ok_or_else(|| format!("float_bo0_limits.csv: no row for {theta} deg"))?;
+        // Released RELEASE above the equilibrium of a flat interface at z = 2.53.
+        let z0 = 2.53 + expected + RELEASE;
         let edited = text
             .replace(
                 "contact_angle = 60.0",
                 &format!("contact_angle = {theta}.0"),
+            )
+            .replace(
+                "positions = [[2.0, 2.0, 2.23]]",
+                &format!("positions = [[2.0, 2.0, {z0}]]"),
             )
             .replace(
                 "model = \"b\"",
@@ -226,6 +232,9 @@ fn free_spheres(
     }
     Ok(())
 }
+
+/// How far above its equilibrium the free sphere starts [R] (as in the case file).
+const RELEASE: f64 = 0.2;
 
 /// Cells per sphere radius of the free-sphere rows.
 const N_SPHERE: u32 = 6;
