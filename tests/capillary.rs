@@ -296,3 +296,19 @@ fn hard_cases_with_a_contact_angle_stay_stable() {
         }
     }
 }
+
+/// Goal: a sphere whose cells neither hold nor border the interface (1.8 R below it)
+/// makes no extension and gets no capillary force at any step.
+#[test]
+fn a_sphere_away_from_the_interface_makes_no_extension() {
+    let d = tmpdir("capillary_away");
+    let case = edited(FREE_SPHERE, &d, "away.toml", |t| {
+        t.replace("initial = \"2.53 - z\"", "initial = \"4.8 - z\"")
+            .replace("[2.0, 2.0, 2.23]", "[2.0, 2.0, 2.0]")
+            .replace("end_time = 16.0", "end_time = 0.3")
+    });
+    let s = run_case(&case, "N=4", 1, &d.join("o"));
+    assert_eq!(metric(&s, "wetting_extensions"), 0.0);
+    assert!(metric(&s, "wetting_skipped_steps") >= 10.0);
+    assert_eq!(metric(&s, "capillary_force_z"), 0.0);
+}

@@ -575,6 +575,7 @@ impl Effect for ResolvedCoupling {
         if let Some(w) = &self.wetting {
             let s = &w.stats;
             m.insert("wetting_extensions".into(), s.steps as f64);
+            m.insert("wetting_skipped_steps".into(), s.skipped as f64);
             if s.steps > 0 {
                 m.insert(
                     "wetting_mean_iterations".into(),

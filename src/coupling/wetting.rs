@@ -74,6 +74,9 @@
 //! paper's Eq. 41 lost its minus sign and leaves $\mathbf n_c$ undefined: here it is
 //! $\hat{\mathbf n}_\alpha$.
 //!
+//! **Off where nothing wets**: a step at which no particle's cells hold or border a
+//! mixed liquid fraction makes no extension and no capillary load (one reduction).
+//!
 //! Periodic images of a particle are not extended (as in [`super::void_fraction`]).
 
 use super::immersion::give_back;
@@ -99,6 +102,8 @@ pub struct Wetting {
     next: Vec<f64>,
     term: Vec<f64>,
     jump: Vec<f64>,
+    /// Some particle touched the interface at the last extension (collective).
+    active: bool,
     /// Figures over the run.
     pub stats: WettingStats,
     /// Capillary force and torque of the last step on each particle (id, F, M).
@@ -110,6 +115,8 @@ pub struct Wetting {
 pub struct WettingStats {
     /// Extensions made.
     pub steps: u64,
+    /// Steps without an extension: no particle near the interface.
+    pub skipped: u64,
     /// Pseudo-time steps over all extensions.
     pub iterations: u64,
     /// Most pseudo-time steps of one extension.
@@ -226,6 +233,7 @@ impl Wetting {
             next: Vec::new(),
             term: Vec::new(),
             jump: Vec::new(),
+            active: false,
             stats: WettingStats::default(),
             force: Vec::new(),
         })
@@ -261,6 +269,21 @@ impl Wetting {
             .map(|&c| (c, vf.owner_particle[c] as usize))
             .collect();
         mesh.exchange(&mut alpha.values, 1);
+        // No particle near the interface: nothing to extend, no capillary load.
+        let near = cells.iter().any(|&(c, _)| {
+            let a = alpha.values[c];
+            (a > 0.0 && a < 1.0)
+                || mesh.faces_of(c).iter().any(|&f| {
+                    f < mesh.n_internal
+                        && (alpha.values[mesh.owner[f]] != a
+                            || alpha.values[mesh.neighbour[f]] != a)
+                })
+        });
+        self.active = mesh.max(if near { 1.0 } else { 0.0 }) > 0.0;
+        if !self.active {
+            self.stats.skipped += 1;
+            return WettingReport::default();
+        }
         let before = fluid_volume(alpha);
         let kept: Vec<(usize, f64)> = cells
             .iter()
@@ -426,6 +449,13 @@ impl Wetting {
     ) {
         use mpi::collective::SystemOperation;
         use mpi::traits::CommunicatorCollectives;
+        if !self.active {
+            self.force.clear();
+            let p = &dem.particles;
+            self.force
+                .extend(p.id.iter().map(|&id| (id, Vec3::zeros(), Vec3::zeros())));
+            return;
+        }
         let Some(st) = flow.surface_force_mut() else {
             return;
         };
