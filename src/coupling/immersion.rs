@@ -227,12 +227,7 @@ impl Immersion {
         let residual = give_back(mesh, alpha, eps, dv, &mut self.jump);
         mesh.exchange(&mut alpha.values, 1);
         alpha.update_boundary(mesh);
-        let own: f64 = (0..mesh.n_owned)
-            .map(|c| eps[c] * alpha.values[c] * mesh.cell_volume[c])
-            .sum();
-        let mut now = 0.0;
-        mesh.comm
-            .all_reduce_into(&own, &mut now, SystemOperation::sum());
+        let now = fluid_liquid_volume(mesh, alpha, eps);
         let first = self.fluid_liquid.map_or(now, |v| v.0);
         self.fluid_liquid = Some((first, now));
         if volume > 0.0 {
@@ -271,6 +266,15 @@ impl Immersion {
         };
         Some(rho_h * vh + rho_o * (v - vh))
     }
+}
+
+/// The fluid's liquid volume $\sum\epsilon_f\alpha V$ over all ranks [m³] (Eqs. 28–29).
+/// Collective.
+pub fn fluid_liquid_volume(mesh: &Mesh, alpha: &ScalarField, eps: &[f64]) -> f64 {
+    let own: f64 = (0..mesh.n_owned)
+        .map(|c| eps[c] * alpha.values[c] * mesh.cell_volume[c])
+        .sum();
+    mesh.sum(own)
 }
 
 /// Eq. 32 made exactly conservative: takes the change `dv` of the fluid's liquid volume

@@ -79,7 +79,7 @@
 //!
 //! Periodic images of a particle are not extended (as in [`super::void_fraction`]).
 
-use super::immersion::give_back;
+use super::immersion::{fluid_liquid_volume, give_back};
 use super::void_fraction::VoidFraction;
 use crate::case::{CapillaryForce, CapillarySection, Case, WettingModel};
 use crate::fields::ScalarField;
@@ -100,6 +100,7 @@ pub struct Wetting {
     /// $\sigma$ [N/m].
     sigma: f64,
     next: Vec<f64>,
+    steps: Vec<f64>,
     term: Vec<f64>,
     jump: Vec<f64>,
     /// Some particle touched the interface at the last extension (collective).
@@ -231,6 +232,7 @@ impl Wetting {
             angle,
             sigma,
             next: Vec::new(),
+            steps: Vec::new(),
             term: Vec::new(),
             jump: Vec::new(),
             active: false,
@@ -248,18 +250,7 @@ impl Wetting {
         vf: &VoidFraction,
         dem: &Dem,
     ) -> WettingReport {
-        use mpi::collective::SystemOperation;
-        use mpi::traits::CommunicatorCollectives;
         let eps = &vf.eps;
-        let fluid_volume = |alpha: &ScalarField| -> f64 {
-            let own: f64 = (0..mesh.n_owned)
-                .map(|c| eps[c] * alpha.values[c] * mesh.cell_volume[c])
-                .sum();
-            let mut all = 0.0;
-            mesh.comm
-                .all_reduce_into(&own, &mut all, SystemOperation::sum());
-            all
-        };
         // The owned cells of the extension (every cell the particle touches) and their
         // particle.
         let cells: Vec<(usize, usize)> = vf
@@ -284,7 +275,7 @@ impl Wetting {
             self.stats.skipped += 1;
             return WettingReport::default();
         }
-        let before = fluid_volume(alpha);
+        let before = fluid_liquid_volume(mesh, alpha, eps);
         let kept: Vec<(usize, f64)> = cells
             .iter()
             .filter(|&&(c, _)| eps[c] >= 0.5)
@@ -300,12 +291,12 @@ impl Wetting {
         }
         mesh.exchange(&mut alpha.values, 1);
         // Eqs. 28-33: the fluid's liquid volume put back.
-        let after = fluid_volume(alpha);
+        let after = fluid_liquid_volume(mesh, alpha, eps);
         report.extension = after - before;
         give_back(mesh, alpha, eps, after - before, &mut self.jump);
         mesh.exchange(&mut alpha.values, 1);
         alpha.update_boundary(mesh);
-        let now = fluid_volume(alpha);
+        let now = fluid_liquid_volume(mesh, alpha, eps);
         report.volume_error = if before > 0.0 {
             (now - before).abs() / before
         } else {
@@ -342,7 +333,8 @@ impl Wetting {
         let mut done = (0, 0.0);
         for it in 1..=self.settings.max_iterations {
             // The upwind advective term and the local pseudo-time step.
-            let mut steps = Vec::with_capacity(cells.len());
+            let mut steps = std::mem::take(&mut self.steps);
+            steps.clear();
             for &(c, i) in cells {
                 let to_centre = p.x[i] - mesh.cell_centre[c];
                 let Some(n_s) = to_centre.try_normalize(1e-9 * p.radius[i]) else {
@@ -418,6 +410,7 @@ impl Wetting {
                 change = change.max((a - field.values[c]).abs());
                 self.next[k] = a;
             }
+            self.steps = steps;
             for (k, &(c, _)) in cells.iter().enumerate() {
                 field.values[c] = self.next[k];
             }
@@ -495,8 +488,6 @@ impl Wetting {
                 }
             }
             CapillaryForce::Ccf => {
-                // The solid fraction, its boundary values those of the cell beside.
-                let eps_s: Vec<f64> = eps.iter().map(|e| 1.0 - e).collect();
                 for &c in vf.touched() {
                     let i = vf.owner_particle[c];
                     if c >= mesh.n_owned || i == u32::MAX {
@@ -512,7 +503,8 @@ impl Wetting {
                         continue;
                     };
                     let tangential = (grad - n_s.dot(&grad) * n_s).norm();
-                    let delta = gauss(mesh, &eps_s, |f| eps_s[mesh.owner[f]], c).dot(&n_s);
+                    // grad eps_s = -grad eps_f (boundary values those of the cell beside).
+                    let delta = -gauss(mesh, eps, |f| eps[mesh.owner[f]], c).dot(&n_s);
                     let Some(t_c) = (n_s - n_c.dot(&n_s) * n_c).try_normalize(1e-12) else {
                         continue;
                     };
