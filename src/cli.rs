@@ -85,8 +85,8 @@ pub enum Command {
         /// Shorter ladders (as in the test suite).
         #[arg(long)]
         quick: bool,
-        /// Coupling validations: read a finished run already in the output folder (its
-        /// summary.json newer than the case file) instead of running it again.
+        /// Coupling and capillary validations: read a finished run already in the output
+        /// folder (its summary.json newer than the case file) instead of running it again.
         #[arg(long)]
         reuse: bool,
         /// Coupling validations: override a gmsh parameter of every run's mesh, e.g.

@@ -1,5 +1,7 @@
 //! Capillarity at walls and particles (issue 27): the meniscus at a vertical plate against
-//! the exact plate solution of `meniscus_plate_fibre.csv`.
+//! the exact plate solution of `meniscus_plate_fibre.csv`; spheres with a contact angle
+//! at an interface, without gravity (`float_bo0_limits.csv`) and with it
+//! (`float_sphere_equilibrium.csv`), a floating pair's attraction, the hard cases.
 
 mod common;
 use common::*;
@@ -311,4 +313,94 @@ fn a_sphere_away_from_the_interface_makes_no_extension() {
     assert_eq!(metric(&s, "wetting_extensions"), 0.0);
     assert!(metric(&s, "wetting_skipped_steps") >= 10.0);
     assert_eq!(metric(&s, "capillary_force_z"), 0.0);
+}
+
+const FLOAT_GRAVITY: &str = "cases/capillary/float_gravity.toml";
+
+/// `float_sphere_equilibrium.csv`'s primary equilibrium height z_s / R at Bond 0.5 for
+/// density ratio `d` and angle `theta`.
+fn gravity_equilibrium(d: f64, theta: f64) -> f64 {
+    let path = root().join("../shared/reference/float_sphere_equilibrium.csv");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    lines
+        .map(|l| l.split(',').collect::<Vec<&str>>())
+        .find(|c| {
+            c[col("B")] == "0.5"
+                && c[col("D")].parse::<f64>().ok() == Some(d)
+                && c[col("theta_deg")].parse::<f64>().ok() == Some(theta)
+                && c[col("root")] == "primary"
+        })
+        .map(|c| c[col("zs_over_R")].parse().unwrap())
+        .unwrap_or_else(|| panic!("no primary row for B 0.5, D {d}, {theta} deg"))
+}
+
+/// Goal: the far-field fit of the floating observer returns a flat interface's level
+/// to 1e-6, with no meniscus amplitude, when the sphere (neutral, its top 0.4 R below
+/// the interface) does not bend it (measured: 1.4e-12).
+#[test]
+fn the_far_field_level_of_a_flat_interface_is_its_height() {
+    let d = tmpdir("capillary_far_field");
+    let case = edited(FLOAT_GRAVITY, &d, "flat.toml", |t| {
+        t.replace("density = 2.0", "density = 1.0")
+            .replace("[3.0, 3.0, 2.53]", "[3.0, 3.0, 1.1]")
+            .replace("end_time = 16.0", "end_time = 0.05")
+    });
+    let s = run_case(&case, "N=4", 1, &d.join("o"));
+    let level = metric(&s, "far_field_level");
+    assert!((level - 2.53).abs() < 1e-6, "far-field level {level}");
+    let a = metric(&s, "far_field_amplitude");
+    assert!(a.abs() < 1e-6, "amplitude {a}");
+}
+
+/// Goal: with gravity (Bond 0.5) a sphere twice the liquid's density floats at 90
+/// degrees with its centre within 0.05 R of float_sphere_equilibrium.csv's height
+/// (-0.693 R) above the fitted far-field level, at rest; one of four times the liquid's
+/// density, for which the table has no equilibrium, sinks (its top ends below the
+/// level). 4 cells per radius (measured: -0.735 R, 0.042 R deep; 0.005 R at 6).
+#[test]
+fn a_heavy_sphere_floats_with_gravity_and_a_heavier_one_sinks() {
+    let d = tmpdir("capillary_float_gravity");
+    let case = edited(FLOAT_GRAVITY, &d, "d2.toml", |t| t);
+    let s = run_case(&case, "N=4", 1, &d.join("d2"));
+    let got = metric(&s, "particle0_height_above_far_field");
+    let expected = gravity_equilibrium(2.0, 90.0);
+    assert!(
+        (got - expected).abs() <= 0.05,
+        "centre {got} R against {expected} R"
+    );
+    assert!(metric(&s, "heave_amplitude_last") <= 0.05);
+    assert!(metric(&s, "wetting_volume_error") <= 1e-12);
+    let case = edited(FLOAT_GRAVITY, &d, "d4.toml", |t| {
+        t.replace("density = 2.0", "density = 4.0")
+            .replace("end_time = 16.0", "end_time = 6.0")
+    });
+    let s = run_case(&case, "N=4", 1, &d.join("d4"));
+    let top = metric(&s, "particle0_height_above_far_field") + 1.0;
+    assert!(
+        top < 0.0,
+        "the top of the sphere of density 4 is {top} R above the level"
+    );
+}
+
+/// Goal: two heavy spheres floating 2.5 R apart (Bond 0.5, density 2, 90 degrees,
+/// moving along z only) each feel a lateral load towards the other, equal and opposite
+/// to 1e-6 by symmetry, its capillary part pulling the same way.
+#[test]
+fn two_floating_spheres_attract() {
+    let d = tmpdir("capillary_pair");
+    let case = edited("cases/capillary/float_pair.toml", &d, "pair.toml", |t| {
+        t.replace("end_time = 16.0", "end_time = 8.0")
+    });
+    let s = run_case(&case, "N=4", 1, &d.join("o"));
+    let (f0, f1) = (
+        metric(&s, "particle0_fluid_fx"),
+        metric(&s, "particle1_fluid_fx"),
+    );
+    assert!(f0 > 0.0 && f1 < 0.0, "loads {f0}, {f1}");
+    assert!((f0 + f1).abs() <= 1e-6 * f0, "loads {f0}, {f1}");
+    let c0 = metric(&s, "particle0_capillary_fx");
+    assert!(c0 > 0.0, "capillary part {c0}");
 }

@@ -559,12 +559,25 @@ impl Effect for ResolvedCoupling {
         "resolved coupling"
     }
 
-    /// The added-mass limit of an adaptive step (module doc), once known.
+    /// The added-mass limit of an adaptive step (module doc), once known, and the
+    /// capillary spring's ([`Wetting`]).
     fn dt_limit(&self, _mesh: Option<&Mesh>, _last_dt: f64) -> Option<DtLimit> {
-        self.added_mass_cap.map(|dt| DtLimit {
+        let added_mass = self.added_mass_cap.map(|dt| DtLimit {
             dt,
             name: "added mass",
-        })
+        });
+        let spring = self
+            .wetting
+            .as_ref()
+            .and_then(|w| w.dt_limit)
+            .map(|dt| DtLimit {
+                dt,
+                name: "capillary spring",
+            });
+        match (added_mass, spring) {
+            (Some(a), Some(b)) => Some(if b.dt < a.dt { b } else { a }),
+            (a, b) => a.or(b),
+        }
     }
 
     fn metrics(&self, _mesh: Option<&Mesh>, _t: f64, m: &mut Metrics) {
@@ -587,6 +600,9 @@ impl Effect for ResolvedCoupling {
             m.insert("wetting_unconverged_change".into(), s.unconverged_change);
             // The fluid's liquid volume after an extension less before, largest, relative.
             m.insert("wetting_volume_error".into(), s.max_volume_error);
+            if let Some(dt) = w.dt_limit {
+                m.insert("capillary_spring_dt".into(), dt);
+            }
             if let Some((_, f, t)) = w.force.first() {
                 for (k, axis) in ["x", "y", "z"].iter().enumerate() {
                     m.insert(format!("capillary_force_{axis}"), f[k]);

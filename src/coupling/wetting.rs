@@ -74,6 +74,16 @@
 //! paper's Eq. 41 lost its minus sign and leaves $\mathbf n_c$ undefined: here it is
 //! $\hat{\mathbf n}_\alpha$.
 //!
+//! **Time step.** The explicit capillary load pulls a particle back to the interface
+//! like a spring of stiffness up to $2\pi\sigma$ (the flat interface's,
+//! `float_bo0_limits.csv`); with ten steps per period of that spring,
+//! $\Delta t \le 0.1 \cdot 2\pi\sqrt{m_{min}/(2\pi\sigma)}$ over the particles' masses
+//! (the fluid's added mass left out: the bound is the safer for it), stated and logged
+//! at the first load. For a resolved
+//! particle it is looser than the capillary-wave limit of Eq. 47 (the cell is smaller
+//! than the particle), so it binds only for a particle much denser than the fluid's
+//! resolution would suggest.
+//!
 //! **Off where nothing wets**: a step at which no particle's cells hold or border a
 //! mixed liquid fraction makes no extension and no capillary load (one reduction).
 //!
@@ -109,6 +119,8 @@ pub struct Wetting {
     pub stats: WettingStats,
     /// Capillary force and torque of the last step on each particle (id, F, M).
     pub force: Vec<(u64, Vec3, Vec3)>,
+    /// The capillary spring's step limit (module doc) [s], once a load was taken.
+    pub dt_limit: Option<f64>,
 }
 
 /// Figures of the extension over a run.
@@ -238,6 +250,7 @@ impl Wetting {
             active: false,
             stats: WettingStats::default(),
             force: Vec::new(),
+            dt_limit: None,
         })
     }
 
@@ -449,6 +462,9 @@ impl Wetting {
                 .extend(p.id.iter().map(|&id| (id, Vec3::zeros(), Vec3::zeros())));
             return;
         }
+        if self.dt_limit.is_none() {
+            self.state_dt_limit(mesh.rank(), dem);
+        }
         let Some(st) = flow.surface_force_mut() else {
             return;
         };
@@ -522,6 +538,22 @@ impl Wetting {
         self.force.clear();
         self.force
             .extend((0..np).map(|i| (p.id[i], at(6 * i), at(6 * i + 3))));
+    }
+
+    /// The capillary spring's step limit (module doc), logged.
+    fn state_dt_limit(&mut self, rank: usize, dem: &Dem) {
+        let p = &dem.particles;
+        let mass = p.mass.iter().copied().fold(f64::INFINITY, f64::min);
+        if !mass.is_finite() {
+            return;
+        }
+        let k = 2.0 * std::f64::consts::PI * self.sigma;
+        let dt = 0.1 * 2.0 * std::f64::consts::PI * (mass / k).sqrt();
+        crate::log0!(
+            rank,
+            "meniscus: capillary: dt <= {dt:.3e} s = 0.1 x the period of the capillary spring 2 pi sigma on the lightest particle ({mass:.3e} kg)"
+        );
+        self.dt_limit = Some(dt);
     }
 
     /// The capillary force and torque of the last step on particle `id`.

@@ -19,6 +19,22 @@
 //! puts the centre $-R\cos\theta$ above the waterline (the flat interface meets the
 //! sphere at $\theta$, `float_bo0_limits.csv`), $\theta$ particle 0's material's; reported:
 //! `contact_angle_height` and `contact_angle_height_error`, their difference over $R$.
+//!
+//! **The far-field level with gravity** (one particle, a contact angle and a capillary length
+//! $\ell_c = \sqrt{\sigma / (\Delta\rho\, g)}$ no larger than the box's half-width): the
+//! floating tables (`float_sphere_equilibrium.csv`) measure the centre from the level the
+//! meniscus decays to far away. The box's side walls meet the interface square, so the
+//! box holds the sphere and its mirror images, a periodic array; there the linearised
+//! meniscus is $h(\mathbf x) = h_\infty + A\,G(\mathbf x)$ with
+//! $G = \sum_i K_0(|\mathbf x - \mathbf x_i| / \ell_c)$ over the images $\mathbf x_i$
+//! (Young–Laplace with gravity, small slopes). $h_\infty$ and $A$ are fitted by
+//! Galerkin least squares to the liquid columns farther than $2R$ from the particle's
+//! axis ($\int (h - z_0)\,w\,dA = \sum_c \alpha_c V_c w_c$, $w \in \{1, G\}$, the
+//! area element $V_c / H$ as for the waterline). Reported:
+//! `particle0_height_above_far_field` (the centre above $h_\infty$), `far_field_level`,
+//! `far_field_amplitude` ($A$) and `far_field_image_shift`, $A \sum_{i \ne 0}
+//! K_0(d_i / \ell_c)$, how much the images raise the interface at the particle: the
+//! estimated difference from an isolated sphere.
 
 use std::path::Path;
 
@@ -34,6 +50,9 @@ pub struct FloatingObserver {
     history: Vec<(f64, f64)>,
     /// The contact angle of each material [degrees] (`[coupling.capillary]`).
     angles: Option<Vec<f64>>,
+    /// The capillary length $\sqrt{\sigma / (\Delta\rho\, g)}$ (a contact angle, surface
+    /// tension and gravity).
+    capillary_length: Option<f64>,
 }
 
 impl FloatingObserver {
@@ -49,10 +68,19 @@ impl FloatingObserver {
                 .map(|m| m.get_ref().contact_angle.unwrap_or(90.0))
                 .collect()
         });
+        let (fs, flow) = (case.free_surface.as_ref()?, case.flow.as_ref()?);
+        let g = Vec3::from(flow.gravity).norm();
+        let capillary_length = fs
+            .surface_tension
+            .zip(fs.gas)
+            .filter(|_| wetting)
+            .map(|(sigma, (rho_g, _))| (sigma / ((flow.density - rho_g) * g)).sqrt())
+            .filter(|l| l.is_finite() && *l > 0.0);
         Some(FloatingObserver {
             down,
             history: Vec::new(),
             angles,
+            capillary_length,
         })
     }
 }
@@ -128,6 +156,19 @@ impl Observer for FloatingObserver {
         let above = x.dot(&up) - waterline;
         metrics.insert("particle0_height_above_waterline".into(), above);
         metrics.insert("waterline_height".into(), waterline);
+        if let Some(fit) = self
+            .capillary_length
+            .filter(|_| dem.particles.len() == 1)
+            .and_then(|lc| far_field(mesh, &fs.alpha.values, x, r, up, lc))
+        {
+            metrics.insert(
+                "particle0_height_above_far_field".into(),
+                x.dot(&up) - fit.level,
+            );
+            metrics.insert("far_field_level".into(), fit.level);
+            metrics.insert("far_field_amplitude".into(), fit.amplitude);
+            metrics.insert("far_field_image_shift".into(), fit.image_shift);
+        }
         if let Some(angles) = &self.angles {
             let theta = angles[dem.particles.material[k] as usize].to_radians();
             let expected = -r * theta.cos();
@@ -160,9 +201,150 @@ impl Observer for FloatingObserver {
     }
 }
 
+/// The linearised far field of a particle at an interface in a box (module doc).
+struct FarField {
+    /// $h_\infty$ along `up`.
+    level: f64,
+    /// $A$.
+    amplitude: f64,
+    /// $A \sum_{i \ne 0} K_0(d_i / \ell_c)$.
+    image_shift: f64,
+}
+
+/// $h_\infty$ and $A$ fitted to the liquid columns farther than $2R$ from the particle
+/// at `x` and its mirror images in the box's side walls (module doc); `None` if the
+/// capillary length `lc` exceeds the box's half-width or the fit is singular.
+/// Collective.
+fn far_field(mesh: &Mesh, alpha: &[f64], x: Vec3, r: f64, up: Vec3, lc: f64) -> Option<FarField> {
+    // Two horizontal directions.
+    let axis = (0..3)
+        .min_by(|&a, &b| up[a].abs().total_cmp(&up[b].abs()))
+        .unwrap_or(0);
+    let e1 = (Vec3::ith(axis, 1.0) - up * up[axis]).normalize();
+    let e2 = up.cross(&e1);
+    let owned = 0..mesh.n_owned;
+    let bound = |e: &Vec3| {
+        let (lo, hi) = owned
+            .clone()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), c| {
+                let s = mesh.cell_centre[c].dot(e);
+                (lo.min(s), hi.max(s))
+            });
+        (-mesh.max(-lo), mesh.max(hi))
+    };
+    let cell =
+        (mesh.sum(mesh.cell_volume[..mesh.n_owned].iter().sum()) / mesh.n_global as f64).cbrt();
+    let (b1, b2, bz) = (bound(&e1), bound(&e2), bound(&up));
+    let widen = |(lo, hi): (f64, f64)| (lo - 0.5 * cell, hi + 0.5 * cell);
+    let (b1, b2, bz) = (widen(b1), widen(b2), widen(bz));
+    let (l1, l2) = (b1.1 - b1.0, b2.1 - b2.0);
+    if 2.0 * lc > l1.min(l2) {
+        return None;
+    }
+    // The mirror images in the side walls, out to 12 capillary lengths (K_0 < 1e-5).
+    let images_along = |p: f64, (lo, _): (f64, f64), l: f64| {
+        let k = (12.0 * lc / (2.0 * l)).ceil() as i64 + 1;
+        (-k..=k)
+            .flat_map(move |j| [p + 2.0 * j as f64 * l, 2.0 * lo - p + 2.0 * j as f64 * l])
+            .collect::<Vec<f64>>()
+    };
+    let p = (x.dot(&e1), x.dot(&e2));
+    let images: Vec<(f64, f64)> = images_along(p.0, b1, l1)
+        .iter()
+        .flat_map(|&a| images_along(p.1, b2, l2).into_iter().map(move |b| (a, b)))
+        .filter(|&(a, b)| ((a - p.0).powi(2) + (b - p.1).powi(2)).sqrt() < 14.0 * lc + l1 + l2)
+        .collect();
+    let green = |q: (f64, f64)| -> (f64, f64) {
+        images
+            .iter()
+            .fold((0.0, f64::INFINITY), |(g, near), &(a, b)| {
+                let d = ((q.0 - a).powi(2) + (q.1 - b).powi(2)).sqrt();
+                (g + bessel_k0(d.max(r) / lc), near.min(d))
+            })
+    };
+    let height = bz.1 - bz.0;
+    let mut s = [0.0; 5];
+    for c in owned {
+        let q = (mesh.cell_centre[c].dot(&e1), mesh.cell_centre[c].dot(&e2));
+        let (g, near) = green(q);
+        if near <= 2.0 * r {
+            continue;
+        }
+        let (v, a) = (mesh.cell_volume[c], alpha[c]);
+        let area = v / height;
+        s[0] += area;
+        s[1] += g * area;
+        s[2] += g * g * area;
+        s[3] += a * v;
+        s[4] += g * a * v;
+    }
+    let s: Vec<f64> = s.iter().map(|&v| mesh.sum(v)).collect();
+    let det = s[0] * s[2] - s[1] * s[1];
+    if det.is_nan() || det <= 1e-12 * s[0] * s[2] {
+        return None;
+    }
+    let h = (s[3] * s[2] - s[1] * s[4]) / det;
+    let amplitude = (s[0] * s[4] - s[1] * s[3]) / det;
+    let others: f64 = images
+        .iter()
+        .map(|&(a, b)| ((a - p.0).powi(2) + (b - p.1).powi(2)).sqrt())
+        .filter(|&d| d > 1e-9 * lc)
+        .map(|d| bessel_k0(d / lc))
+        .sum();
+    Some(FarField {
+        level: bz.0 + h,
+        amplitude,
+        image_shift: amplitude * others,
+    })
+}
+
+/// The modified Bessel function $K_0(x)$, $x > 0$ (Abramowitz & Stegun 9.8.1, 9.8.5 and
+/// 9.8.6: absolute error below 1e-7 for $x \le 2$, relative below 2e-7 beyond).
+pub fn bessel_k0(x: f64) -> f64 {
+    if x <= 2.0 {
+        let t = (x / 3.75).powi(2);
+        let i0 = 1.0
+            + t * (3.5156229
+                + t * (3.0899424
+                    + t * (1.2067492 + t * (0.2659732 + t * (0.0360768 + t * 0.0045813)))));
+        let y = x * x / 4.0;
+        -(x / 2.0).ln() * i0 - 0.57721566
+            + y * (0.42278420
+                + y * (0.23069756
+                    + y * (0.03488590 + y * (0.00262698 + y * (0.00010750 + y * 0.0000074)))))
+    } else {
+        let y = 2.0 / x;
+        (-x).exp() / x.sqrt()
+            * (1.25331414
+                + y * (-0.07832358
+                    + y * (0.02189568
+                        + y * (-0.01062446
+                            + y * (0.00587872 + y * (-0.00251540 + y * 0.00053208))))))
+    }
+}
+
 #[cfg(test)]
 mod tests {
-    use super::cap_height;
+    use super::{bessel_k0, cap_height};
+
+    /// $K_0$ against tabulated values (Abramowitz & Stegun Table 9.8).
+    #[test]
+    fn bessel_k0_matches_the_table() {
+        for (x, k0) in [
+            (0.1, 2.427_069_025),
+            (0.5, 0.924_419_071),
+            (1.0, 0.421_024_438),
+            (2.0, 0.113_893_873),
+            (3.0, 0.034_739_504),
+            (5.0, 0.003_691_098),
+        ] {
+            assert!(
+                (bessel_k0(x) - k0).abs() < 2e-7 * k0.max(1.0),
+                "K0({x}) = {} against {k0}",
+                bessel_k0(x)
+            );
+        }
+    }
 
     /// The cap of half the sphere is its radius high; a cap of volume 5 pi r^3 / 24 is
     /// half a radius high.

@@ -2,7 +2,7 @@
 //! gravity every step, its peak outside the unresolved gap at the walls and at the end,
 //! against `[coupling.reference]` (speeds, measured velocity and gap curves); the
 //! superficial velocity of the domain; the first particles' positions, velocities and
-//! fluid forces.
+//! fluid forces, and their capillary forces with `[coupling.capillary]`.
 
 use std::path::Path;
 
@@ -97,10 +97,20 @@ impl Observer for SettlingObserver {
             let x = dem.particles.x[k];
             let v = dem.particles.v[k];
             let f = c.fluid_force(id).unwrap_or_default();
+            // The capillary load of the last step (`[coupling.capillary]`).
+            let capillary = c.wetting.as_ref().map(|w| {
+                w.force
+                    .iter()
+                    .find(|(i, _, _)| *i == id)
+                    .map_or(Vec3::zeros(), |(_, f, _)| *f)
+            });
             for (a, name) in ["x", "y", "z"].iter().enumerate() {
                 metrics.insert(format!("particle{id}_{name}"), x[a]);
                 metrics.insert(format!("particle{id}_v{name}"), v[a]);
                 metrics.insert(format!("particle{id}_fluid_f{name}"), f[a]);
+                if let Some(fc) = capillary {
+                    metrics.insert(format!("particle{id}_capillary_f{name}"), fc[a]);
+                }
             }
         }
         Ok(())

@@ -1,29 +1,42 @@
-//! `meniscus validate capillary` (issue 27, its first rung): the meniscus of a liquid pool
-//! at a vertical plate (`cases/capillary/plate.toml`, the plate's contact angle edited to
-//! 30°, 60° and 120° at 16 cells per capillary length, and 60° at 8; `--quick`: 60° at 8)
-//! against the exact plate solution of `../shared/reference/meniscus_plate_fibre.csv`:
-//! the solution as implemented against the table's heights and profiles (1e-6), then the
-//! rise of the cell layer on the plate above the layer on the far wall against the exact
-//! profile's mean over the same layers (3 %, [`crate::observe::plate`]), and how much
-//! it still moved over the last tenth of the run (1 %). `capillary.png` plots the rise
-//! against time with the exact values.
+//! `meniscus validate capillary` (issue 27): the meniscus of a liquid pool at a vertical
+//! plate (`cases/capillary/plate.toml`, the plate's contact angle edited to 30°, 60° and
+//! 120° at 16 cells per capillary length, and 60° at 8; `--quick`: 60° at 8) against the
+//! exact plate solution of `../shared/reference/meniscus_plate_fibre.csv`: the solution
+//! as implemented against the table's heights and profiles (1e-6), then the rise of the
+//! cell layer on the plate above the layer on the far wall against the exact profile's
+//! mean over the same layers (3 %, [`crate::observe::plate`]), and how much it still
+//! moved over the last tenth of the run (1 %). `capillary.png` plots the rise against
+//! time with the exact values. Then the particles' wetting: the free sphere at vanishing
+//! Bond number (`free_spheres`), the sphere floating with gravity
+//! (`floating_spheres`) and two floating spheres' attraction (`attracting_pair`,
+//! plotted in `capillary_pair.png`). `--reuse` reads back the runs already finished in
+//! the output folder.
 
 use std::path::Path;
 
 use mpi::topology::SimpleCommunicator;
 
 use super::dem::{finish, Outcome, Row, Validation};
-use super::{get, run_case, table};
+use super::{get, table};
 use crate::case::Case;
 use crate::observe::plate::plate_profile;
+
+/// One run of the validation: the case at `N` cells per radius into `out/tag`; its
+/// metrics, wall time and cells.
+type RunCase<'a> =
+    dyn Fn(&Case, u32, &Path, &str) -> Result<(crate::effect::Metrics, f64, usize), String> + 'a;
 
 /// The validation (rank 0 writes `validation.json` and the plot into `out`).
 pub fn run_validation(
     out: &Path,
     cases: &Path,
     quick: bool,
+    reuse: bool,
     comm: &SimpleCommunicator,
 ) -> Result<Validation, String> {
+    let run_case = |case: &Case, n: u32, out: &Path, tag: &str| {
+        super::run_case_reusing(case, n, None, out, tag, comm, reuse)
+    };
     let (t0, rank, reference) = super::begin(out, cases, comm)?;
     let mut rows = Vec::new();
 
@@ -74,7 +87,7 @@ pub fn run_validation(
         );
         let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
         let tag = format!("plate{theta}-N{n}");
-        let (m, wall, cells) = run_case(&case, n, None, out, &tag, comm)?;
+        let (m, wall, cells) = run_case(&case, n, out, &tag)?;
         let what =
             format!("plate meniscus, {theta} deg, {n} cells per capillary length ({cells} cells)");
         let got = get(&m, "meniscus_height", &what)?;
@@ -115,7 +128,9 @@ pub fn run_validation(
             false,
         ));
     }
-    free_spheres(out, cases, &reference, quick, comm, &mut rows)?;
+    free_spheres(out, cases, &reference, quick, &run_case, &mut rows)?;
+    floating_spheres(out, cases, &reference, quick, &run_case, &mut rows)?;
+    let pair = attracting_pair(out, cases, quick, &run_case, &mut rows)?;
     let plot = if rank == 0 {
         let path = out.join("capillary.png");
         crate::io::plot::plot_lines(
@@ -124,6 +139,16 @@ pub fn run_validation(
             "t",
             "rise [l_c]",
             &series,
+        )?;
+        crate::io::plot::plot_xy(
+            &out.join("capillary_pair.png"),
+            "two floating spheres (B = 0.5, density 2, 90 deg): lateral force on each",
+            "centre distance d [R]",
+            "force towards the other [2 pi sigma R]",
+            &pair,
+            false,
+            false,
+            None,
         )?;
         Some(path)
     } else {
@@ -134,7 +159,9 @@ pub fn run_validation(
                        meniscus_plate_fibre.csv at 30, 60 and 120 deg; a free sphere at a \
                        flat interface at vanishing Bond number against its equilibrium \
                        height -R cos(theta) (float_bo0_limits.csv) with Models A and B and \
-                       the contact-line force"
+                       the contact-line force; a sphere floating with gravity (Bond 0.5, \
+                       density ratios 0.5-2) against float_sphere_equilibrium.csv, one too \
+                       heavy to float; two floating spheres' attraction against their distance"
         .to_string();
     finish(
         "capillary",
@@ -148,13 +175,13 @@ pub fn run_validation(
 /// height above the waterline at the end against `float_bo0_limits.csv`'s
 /// $-R\cos\theta$ (0.05 R) for 30°–120° with Model B, and at 60° with Model A and with the
 /// contact-line force; the extension's volume error (1e-12) and its pseudo-time steps.
-/// `--quick`: 60° with Model B at 4 cells per radius.
+/// `--quick`: 60° with Model B (at 4 cells per radius it sits 0.051 R high).
 fn free_spheres(
     out: &Path,
     cases: &Path,
     reference: &Path,
     quick: bool,
-    comm: &SimpleCommunicator,
+    run_case: &RunCase,
     rows: &mut Vec<Row>,
 ) -> Result<(), String> {
     let limits = table(
@@ -166,7 +193,7 @@ fn free_spheres(
     let path = cases.join("capillary/free_sphere.toml");
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let runs: &[(u32, &str, &str, u32)] = if quick {
-        &[(60, "b", "csf", 4)]
+        &[(60, "b", "csf", N_SPHERE)]
     } else {
         &[
             (30, "b", "csf", N_SPHERE),
@@ -201,7 +228,7 @@ fn free_spheres(
             );
         let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
         let tag = format!("sphere{theta}-{model}-{force}-N{n}");
-        let (m, wall, cells) = run_case(&case, n, None, out, &tag, comm)?;
+        let (m, wall, cells) = run_case(&case, n, out, &tag)?;
         let what = format!(
             "free sphere, {theta} deg, model {}, {}, {n} cells per radius ({cells} cells)",
             model.to_uppercase(),
@@ -238,3 +265,297 @@ const RELEASE: f64 = 0.2;
 
 /// Cells per sphere radius of the free-sphere rows.
 const N_SPHERE: u32 = 6;
+
+/// Cells per sphere radius of the floating sphere with gravity (at 4 the neutral sphere
+/// at 90 deg sits 0.058 R too deep, at 6 0.029 R).
+const N_GRAVITY: u32 = 6;
+
+/// Cells per sphere radius of the attracting spheres and of the sphere too heavy to float
+/// (a sign and a trend, not a height).
+const N_PAIR: u32 = 4;
+
+/// The sphere floating with gravity (`cases/capillary/float_gravity.toml`, Bond 0.5): its
+/// centre above the fitted far-field level at the end against
+/// `float_sphere_equilibrium.csv`'s primary root (0.05 R), for density ratios 0.5, 1 and
+/// 2 at 60°–120° with Model B, and at 2 and 90° with Model A and with the contact-line
+/// force; how far it still moved over the last fifth of the run (0.05 R); a sphere of
+/// density 4 at 90°, for which the table has no root, sinks (its top ends below the
+/// far-field level). `--quick`: density 2 at 90° at 4 cells per radius (at 3 it sinks).
+fn floating_spheres(
+    out: &Path,
+    cases: &Path,
+    reference: &Path,
+    quick: bool,
+    run_case: &RunCase,
+    rows: &mut Vec<Row>,
+) -> Result<(), String> {
+    let bond = 0.5;
+    let equilibria = super::table_where(
+        reference,
+        "float_sphere_equilibrium.csv",
+        &["D", "theta_deg", "zs_over_R"],
+        |header, cells| {
+            let col = |n: &str| {
+                header
+                    .iter()
+                    .position(|h| *h == n)
+                    .and_then(|i| cells.get(i))
+            };
+            col("B").and_then(|b| b.parse::<f64>().ok()) == Some(bond)
+                && col("root") == Some(&"primary")
+        },
+    )?;
+    let path = cases.join("capillary/float_gravity.toml");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    // (density ratio, angle, model, force, cells per radius)
+    let runs: &[(f64, u32, &str, &str, u32)] = if quick {
+        &[(2.0, 90, "b", "csf", N_PAIR)]
+    } else {
+        &[
+            (2.0, 90, "b", "csf", N_GRAVITY),
+            (1.0, 90, "b", "csf", N_GRAVITY),
+            (1.0, 60, "b", "csf", N_GRAVITY),
+            (2.0, 120, "b", "csf", N_GRAVITY),
+            (0.5, 60, "b", "csf", N_GRAVITY),
+            (2.0, 90, "a", "csf", N_GRAVITY),
+            (2.0, 90, "b", "ccf", N_GRAVITY),
+            (4.0, 90, "b", "csf", N_PAIR),
+        ]
+    };
+    for &(density, theta, model, force, n) in runs {
+        let expected = equilibria
+            .iter()
+            .find(|r| (r[0] - density).abs() < 1e-9 && (r[1] - theta as f64).abs() < 1e-9)
+            .map(|r| r[2]);
+        // Placed where a flat interface at z = 2.53 meets it at its angle.
+        let z0 = 2.53 - (theta as f64).to_radians().cos();
+        let edited = text
+            .replace("density = 2.0", &format!("density = {density:?}"))
+            .replace(
+                "contact_angle = 90.0",
+                &format!("contact_angle = {theta}.0"),
+            )
+            .replace(
+                "positions = [[3.0, 3.0, 2.53]]",
+                &format!("positions = [[3.0, 3.0, {z0}]]"),
+            )
+            .replace(
+                "model = \"b\"",
+                &format!("model = \"{model}\"\nforce = \"{force}\""),
+            );
+        let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
+        let tag = format!("float-D{density}-{theta}-{model}-{force}-N{n}");
+        let (m, wall, cells) = run_case(&case, n, out, &tag)?;
+        let what = format!(
+            "floating sphere, B = {bond}, density ratio {density}, {theta} deg, model {}, {}, \
+             {n} cells per radius ({cells} cells)",
+            model.to_uppercase(),
+            force.to_uppercase()
+        );
+        let got = get(&m, "particle0_height_above_far_field", &what)?;
+        let shift = get(&m, "far_field_image_shift", &what)?;
+        match expected {
+            Some(expected) => {
+                rows.push(Row {
+                    label: format!(
+                        "{what}: centre above the far-field level at rest [R] against \
+                         float_sphere_equilibrium.csv (the box's images raise the interface \
+                         at the sphere by {shift:.3} R)"
+                    ),
+                    value: got,
+                    reference: expected,
+                    error: (got - expected).abs(),
+                    tolerance: 0.05,
+                    wall_s: wall,
+                });
+                let heave = get(&m, "heave_amplitude_last", &what)?;
+                rows.push(Row {
+                    label: format!(
+                        "{what}: the centre's largest distance from its final height over \
+                         the run's last fifth [R] (at rest)"
+                    ),
+                    value: heave,
+                    reference: 0.0,
+                    error: heave,
+                    tolerance: 0.05,
+                    wall_s: 0.0,
+                });
+            }
+            None => {
+                // No root: the sphere's top ends below the far-field level.
+                let top = got + 1.0;
+                rows.push(Row {
+                    label: format!(
+                        "{what}: no equilibrium in float_sphere_equilibrium.csv, it sinks: \
+                         the sphere's top above the far-field level at the end [R] (below: \
+                         error 0)"
+                    ),
+                    value: top,
+                    reference: 0.0,
+                    error: top.max(0.0),
+                    tolerance: 0.0,
+                    wall_s: wall,
+                });
+            }
+        }
+        let volume = get(&m, "wetting_volume_error", &what)?;
+        rows.push(Row {
+            label: format!(
+                "{what}: the fluid's liquid volume after each extension less before, largest, \
+                 relative"
+            ),
+            value: volume,
+            reference: 0.0,
+            error: volume,
+            tolerance: 1e-12,
+            wall_s: 0.0,
+        });
+    }
+    Ok(())
+}
+
+/// Two floating spheres (`cases/capillary/float_pair.toml`) held at centre distances
+/// 4, 3 and 2.5 R: the lateral load on each (pressure, viscous and capillary) at the
+/// end points to the other (error: the force away from it), the two agree to 10 % (equal
+/// and opposite by symmetry), and the force grows as they approach (error: how much it
+/// falls). `--quick`: 2.5 R. The series for the plot, with the
+/// linear-superposition estimate.
+fn attracting_pair(
+    out: &Path,
+    cases: &Path,
+    quick: bool,
+    run_case: &RunCase,
+    rows: &mut Vec<Row>,
+) -> Result<Vec<crate::io::plot::Series>, String> {
+    let path = cases.join("capillary/float_pair.toml");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let runs: &[(f64, u32)] = if quick {
+        &[(2.5, N_PAIR)]
+    } else {
+        &[(4.0, N_PAIR), (3.0, N_PAIR), (2.5, N_PAIR)]
+    };
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let mut measured = Vec::new();
+    for &(d, n) in runs {
+        let edited = text.replace(
+            "positions = [[2.75, 2.5, 2.53], [5.25, 2.5, 2.53]]",
+            &format!(
+                "positions = [[{:?}, 2.5, 2.53], [{:?}, 2.5, 2.53]]",
+                4.0 - 0.5 * d,
+                4.0 + 0.5 * d
+            ),
+        );
+        let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
+        let tag = format!("pair-d{d}-N{n}");
+        let (m, wall, cells) = run_case(&case, n, out, &tag)?;
+        let what = format!(
+            "two floating spheres, B = 0.5, density ratio 2, 90 deg, {d} R apart, {n} cells \
+             per radius ({cells} cells)"
+        );
+        let f0 = get(&m, "particle0_fluid_fx", &what)? / two_pi;
+        let f1 = -get(&m, "particle1_fluid_fx", &what)? / two_pi;
+        let c0 = get(&m, "particle0_capillary_fx", &what)? / two_pi;
+        rows.push(Row {
+            label: format!(
+                "{what}: lateral load on sphere 0 towards sphere 1 at the end [2 pi sigma R] \
+                 (its capillary part {c0:.4}; error: the load away from the other)"
+            ),
+            value: f0,
+            reference: 0.0,
+            error: (-f0).max(0.0),
+            tolerance: 0.0,
+            wall_s: wall,
+        });
+        let asym = (f0 - f1).abs() / f0.abs().max(1e-300);
+        rows.push(Row {
+            label: format!(
+                "{what}: the two spheres' loads towards each other, difference over sphere 0's"
+            ),
+            value: asym,
+            reference: 0.0,
+            error: asym,
+            tolerance: 0.1,
+            wall_s: 0.0,
+        });
+        measured.push((d, f0));
+    }
+    for w in measured.windows(2) {
+        let ((d_far, f_far), (d_near, f_near)) = (w[0], w[1]);
+        rows.push(Row {
+            label: format!(
+                "two floating spheres: the lateral load at {d_near} R less at {d_far} R \
+                 [2 pi sigma R] (it grows as they approach; error: how much it falls)"
+            ),
+            value: f_near - f_far,
+            reference: 0.0,
+            error: (f_far - f_near).max(0.0),
+            tolerance: 0.0,
+            wall_s: 0.0,
+        });
+    }
+    // Linear superposition (the case file): F = 2 pi sigma Q^2 K_1(d / l_c) / l_c with
+    // Q = r_c sin(psi) at the table's contact line, in units of 2 pi sigma R.
+    let lc = 2.0_f64.sqrt();
+    let (phi, psi) = (111.5609_f64.to_radians(), 21.5609_f64.to_radians());
+    let q = phi.sin() * psi.sin();
+    let estimate: Vec<(f64, f64)> = (0..=30)
+        .map(|i| 2.5 + 0.05 * i as f64)
+        .map(|d| (d, q * q * bessel_k1(d / lc) / lc))
+        .collect();
+    Ok(vec![
+        ("measured".to_string(), measured, true),
+        ("linear superposition".to_string(), estimate, false),
+    ])
+}
+
+/// The modified Bessel function $K_1(x)$, $x > 0$ (Abramowitz & Stegun 9.8.3, 9.8.7 and
+/// 9.8.8).
+fn bessel_k1(x: f64) -> f64 {
+    if x <= 2.0 {
+        let t = (x / 3.75).powi(2);
+        let i1 = x
+            * (0.5
+                + t * (0.87890594
+                    + t * (0.51498869
+                        + t * (0.15084934
+                            + t * (0.02658733 + t * (0.00301532 + t * 0.00032411))))));
+        let y = x * x / 4.0;
+        (x / 2.0).ln() * i1
+            + (1.0
+                + y * (0.15443144
+                    + y * (-0.67278579
+                        + y * (-0.18156897
+                            + y * (-0.01919402 + y * (-0.00110404 + y * (-0.00004686)))))))
+                / x
+    } else {
+        let y = 2.0 / x;
+        (-x).exp() / x.sqrt()
+            * (1.25331414
+                + y * (0.23498619
+                    + y * (-0.03655620
+                        + y * (0.01504268
+                            + y * (-0.00780353 + y * (0.00325614 + y * (-0.00068245)))))))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::bessel_k1;
+
+    /// $K_1$ against tabulated values (Abramowitz & Stegun Table 9.8).
+    #[test]
+    fn bessel_k1_matches_the_table() {
+        for (x, k1) in [
+            (0.5, 1.656_441_120),
+            (1.0, 0.601_907_230),
+            (2.0, 0.139_865_882),
+            (3.0, 0.040_156_431),
+        ] {
+            assert!(
+                (bessel_k1(x) - k1).abs() < 2e-7 * k1.max(1.0),
+                "K1({x}) = {} against {k1}",
+                bessel_k1(x)
+            );
+        }
+    }
+}

@@ -67,7 +67,7 @@ pub fn run(
         let v = if name == "evaporation" {
             evaporation::run_validation(&dir, cases, opts.quick, comm)
         } else {
-            capillary::run_validation(&dir, cases, opts.quick, comm)
+            capillary::run_validation(&dir, cases, opts.quick, opts.reuse, comm)
         }
         .map_err(SimError::Input)?;
         if rank == 0 {
@@ -126,11 +126,32 @@ pub(crate) fn run_case(
     tag: &str,
     comm: &SimpleCommunicator,
 ) -> Result<(crate::effect::Metrics, f64, usize), String> {
+    run_case_reusing(case, n, end_time, out, tag, comm, false)
+}
+
+/// [`run_case`]; with `reuse`, a finished run already in `out/tag` (its summary.json
+/// newer than the case file, on the same mesh: [`crate::study::finished`]) is read
+/// instead of run again.
+pub(crate) fn run_case_reusing(
+    case: &crate::case::Case,
+    n: u32,
+    end_time: Option<f64>,
+    out: &Path,
+    tag: &str,
+    comm: &SimpleCommunicator,
+    reuse: bool,
+) -> Result<(crate::effect::Metrics, f64, usize), String> {
     let mut params = case.mesh_parameters.clone();
     params.insert("N".into(), n as f64);
     let mut c = case.with_mesh(None, params);
     if let (Some(t), Some(flow)) = (end_time, c.flow.as_mut()) {
         flow.end_time = t;
+    }
+    if reuse {
+        let done = crate::study::finished(&out.join(tag), &c).map_err(|e| format!("{tag}: {e}"))?;
+        if let Some(s) = done {
+            return Ok((s.metrics, s.wall_s, s.cells));
+        }
     }
     let opts = crate::simulation::RunOptions {
         out: Some(out.join(tag)),
@@ -168,6 +189,19 @@ pub(crate) fn table(
     kind: Option<&str>,
     names: &[&str],
 ) -> Result<Vec<Vec<f64>>, String> {
+    table_where(reference, file, names, |_, cells| {
+        kind.is_none_or(|k| cells.first() == Some(&k))
+    })
+}
+
+/// The columns `names` of the data rows of the reference table `file` that `keep`
+/// accepts (given the header and the row's cells); at least one row.
+pub(crate) fn table_where(
+    reference: &Path,
+    file: &str,
+    names: &[&str],
+    keep: impl Fn(&[&str], &[&str]) -> bool,
+) -> Result<Vec<Vec<f64>>, String> {
     let path = reference.join(file);
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut lines = text.lines().filter(|l| !l.starts_with('#'));
@@ -189,7 +223,7 @@ pub(crate) fn table(
     let mut rows = Vec::new();
     for line in lines {
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        if kind.is_some_and(|k| cells.first() != Some(&k)) {
+        if !keep(&header, &cells) {
             continue;
         }
         let row = columns
@@ -200,11 +234,7 @@ pub(crate) fn table(
         rows.push(row);
     }
     if rows.is_empty() {
-        return Err(format!(
-            "{}: no {} rows",
-            path.display(),
-            kind.unwrap_or("data")
-        ));
+        return Err(format!("{}: no rows of the kind asked for", path.display()));
     }
     Ok(rows)
 }
