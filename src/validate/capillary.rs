@@ -277,8 +277,9 @@ const N_PAIR: u32 = 4;
 /// The sphere floating with gravity (`cases/capillary/float_gravity.toml`, Bond 0.5): its
 /// centre above the fitted far-field level at the end against
 /// `float_sphere_equilibrium.csv`'s primary root (0.05 R), for density ratios 0.5, 1 and
-/// 2 at 60°–120° with Model B, and at 2 and 90° with Model A and with the contact-line
-/// force; how far it still moved over the last fifth of the run (0.05 R); a sphere of
+/// 2 at 60°–120° with Model B, at 2 and 90° with Model A (at 90° the two models are one
+/// equation, both velocities along the solid normal: the runs agree) and with the
+/// contact-line force; how far it still moved over the last fifth of the run (0.05 R); a sphere of
 /// density 4 at 90°, for which the table has no root, sinks (its top ends below the
 /// far-field level). `--quick`: density 2 at 90° at 4 cells per radius (at 3 it sinks).
 fn floating_spheres(
