@@ -415,8 +415,8 @@ fn floating_spheres(
     Ok(())
 }
 
-/// Two floating spheres (`cases/capillary/float_pair.toml`) held at centre distances
-/// 4, 3 and 2.5 R: the lateral load on each (pressure, viscous and capillary) at the
+/// Two floating spheres (`cases/capillary/float_pair.toml`, its box lengthened to 16 R)
+/// held at centre distances 4, 3 and 2.5 R: the lateral load on each (pressure, viscous and capillary) at the
 /// end points to the other (error: the force away from it), the two agree to 10 % (equal
 /// and opposite by symmetry), and the force grows as they approach (error: how much it
 /// falls). `--quick`: 2.5 R. The series for the plot, with the
@@ -438,12 +438,15 @@ fn attracting_pair(
     let two_pi = 2.0 * std::f64::consts::PI;
     let mut measured = Vec::new();
     for &(d, n) in runs {
-        let edited = text.replace(
+        // In a box 16 R long: the end walls' mirror images lie 16 R - d or more from
+        // each sphere (in the case's 8 R box, at d = 4 R, a sphere sits midway between
+        // its partner and its image and feels no net pull).
+        let edited = text.replace("L = 8,", "L = 16,").replace(
             "positions = [[2.75, 2.5, 2.53], [5.25, 2.5, 2.53]]",
             &format!(
                 "positions = [[{:?}, 2.5, 2.53], [{:?}, 2.5, 2.53]]",
-                4.0 - 0.5 * d,
-                4.0 + 0.5 * d
+                8.0 - 0.5 * d,
+                8.0 + 0.5 * d
             ),
         );
         let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
