@@ -323,9 +323,39 @@ pub fn bessel_k0(x: f64) -> f64 {
     }
 }
 
+/// The modified Bessel function $K_1(x)$, $x > 0$ (Abramowitz & Stegun 9.8.3, 9.8.7 and
+/// 9.8.8: absolute error below 1e-7 for $x \le 2$, relative below 2e-7 beyond).
+pub fn bessel_k1(x: f64) -> f64 {
+    if x <= 2.0 {
+        let t = (x / 3.75).powi(2);
+        let i1 = x
+            * (0.5
+                + t * (0.87890594
+                    + t * (0.51498869
+                        + t * (0.15084934
+                            + t * (0.02658733 + t * (0.00301532 + t * 0.00032411))))));
+        let y = x * x / 4.0;
+        (x / 2.0).ln() * i1
+            + (1.0
+                + y * (0.15443144
+                    + y * (-0.67278579
+                        + y * (-0.18156897
+                            + y * (-0.01919402 + y * (-0.00110404 + y * (-0.00004686)))))))
+                / x
+    } else {
+        let y = 2.0 / x;
+        (-x).exp() / x.sqrt()
+            * (1.25331414
+                + y * (0.23498619
+                    + y * (-0.03655620
+                        + y * (0.01504268
+                            + y * (-0.00780353 + y * (0.00325614 + y * (-0.00068245)))))))
+    }
+}
+
 #[cfg(test)]
 mod tests {
-    use super::{bessel_k0, cap_height};
+    use super::{bessel_k0, bessel_k1, cap_height};
 
     /// $K_0$ against tabulated values (Abramowitz & Stegun Table 9.8).
     #[test]
@@ -355,5 +385,22 @@ mod tests {
         assert!((cap_height(r, 0.5 * v) - r).abs() < 1e-12 * r);
         let quarter = 5.0 * std::f64::consts::PI * r.powi(3) / 24.0;
         assert!((cap_height(r, quarter) - 0.5 * r).abs() < 1e-12 * r);
+    }
+
+    /// $K_1$ against tabulated values (Abramowitz & Stegun Table 9.8).
+    #[test]
+    fn bessel_k1_matches_the_table() {
+        for (x, k1) in [
+            (0.5, 1.656_441_120),
+            (1.0, 0.601_907_230),
+            (2.0, 0.139_865_882),
+            (3.0, 0.040_156_431),
+        ] {
+            assert!(
+                (bessel_k1(x) - k1).abs() < 2e-7 * k1.max(1.0),
+                "K1({x}) = {} against {k1}",
+                bessel_k1(x)
+            );
+        }
     }
 }

@@ -213,19 +213,12 @@ fn free_spheres(
             .ok_or_else(|| format!("float_bo0_limits.csv: no row for {theta} deg"))?;
         // Released RELEASE above the equilibrium of a flat interface at z = 2.53.
         let z0 = 2.53 + expected + RELEASE;
-        let edited = text
-            .replace(
-                "contact_angle = 60.0",
-                &format!("contact_angle = {theta}.0"),
-            )
-            .replace(
-                "positions = [[2.0, 2.0, 2.23]]",
-                &format!("positions = [[2.0, 2.0, {z0}]]"),
-            )
-            .replace(
-                "model = \"b\"",
-                &format!("model = \"{model}\"\nforce = \"{force}\""),
-            );
+        let edited = wetting_edit(
+            &text,
+            ("contact_angle = 60.0", theta),
+            ("positions = [[2.0, 2.0, 2.23]]", [2.0, 2.0, z0]),
+            (model, force),
+        );
         let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
         let tag = format!("sphere{theta}-{model}-{force}-N{n}");
         let (m, wall, cells) = run_case(&case, n, out, &tag)?;
@@ -243,21 +236,40 @@ fn free_spheres(
             tolerance: 0.05,
             wall_s: wall,
         });
-        let volume = get(&m, "wetting_volume_error", &what)?;
-        let iterations = get(&m, "wetting_mean_iterations", &what)?;
-        rows.push(Row {
-            label: format!(
-                "{what}: the fluid's liquid volume after each extension less before, \
-                 largest, relative ({iterations:.1} pseudo-time steps per extension)"
-            ),
-            value: volume,
-            reference: 0.0,
-            error: volume,
-            tolerance: 1e-12,
-            wall_s: 0.0,
-        });
+        rows.push(volume_row(&m, &what)?);
     }
     Ok(())
+}
+
+/// A sphere case's text with its material's contact angle line `angle.0` set to
+/// `angle.1` degrees, its insertion line `at.0` to the position `at.1`, and
+/// `[coupling.capillary]`'s model and force.
+fn wetting_edit(text: &str, angle: (&str, u32), at: (&str, [f64; 3]), how: (&str, &str)) -> String {
+    let [x, y, z] = at.1;
+    text.replace(angle.0, &format!("contact_angle = {}.0", angle.1))
+        .replace(at.0, &format!("positions = [[{x:?}, {y:?}, {z}]]"))
+        .replace(
+            "model = \"b\"",
+            &format!("model = \"{}\"\nforce = \"{}\"", how.0, how.1),
+        )
+}
+
+/// The row of a run's largest change of the fluid's liquid volume by an extension
+/// (1e-12, relative), with its mean pseudo-time steps.
+fn volume_row(m: &crate::effect::Metrics, what: &str) -> Result<Row, String> {
+    let volume = get(m, "wetting_volume_error", what)?;
+    let iterations = get(m, "wetting_mean_iterations", what)?;
+    Ok(Row {
+        label: format!(
+            "{what}: the fluid's liquid volume after each extension less before, \
+             largest, relative ({iterations:.1} pseudo-time steps per extension)"
+        ),
+        value: volume,
+        reference: 0.0,
+        error: volume,
+        tolerance: 1e-12,
+        wall_s: 0.0,
+    })
 }
 
 /// How far above its equilibrium the free sphere starts [R] (as in the case file).
@@ -330,20 +342,12 @@ fn floating_spheres(
             .map(|r| r[2]);
         // Placed where a flat interface at z = 2.53 meets it at its angle.
         let z0 = 2.53 - (theta as f64).to_radians().cos();
-        let edited = text
-            .replace("density = 2.0", &format!("density = {density:?}"))
-            .replace(
-                "contact_angle = 90.0",
-                &format!("contact_angle = {theta}.0"),
-            )
-            .replace(
-                "positions = [[3.0, 3.0, 2.53]]",
-                &format!("positions = [[3.0, 3.0, {z0}]]"),
-            )
-            .replace(
-                "model = \"b\"",
-                &format!("model = \"{model}\"\nforce = \"{force}\""),
-            );
+        let edited = wetting_edit(
+            &text.replace("density = 2.0", &format!("density = {density:?}")),
+            ("contact_angle = 90.0", theta),
+            ("positions = [[3.0, 3.0, 2.53]]", [3.0, 3.0, z0]),
+            (model, force),
+        );
         let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
         let tag = format!("float-D{density}-{theta}-{model}-{force}-N{n}");
         let (m, wall, cells) = run_case(&case, n, out, &tag)?;
@@ -399,18 +403,7 @@ fn floating_spheres(
                 });
             }
         }
-        let volume = get(&m, "wetting_volume_error", &what)?;
-        rows.push(Row {
-            label: format!(
-                "{what}: the fluid's liquid volume after each extension less before, largest, \
-                 relative"
-            ),
-            value: volume,
-            reference: 0.0,
-            error: volume,
-            tolerance: 1e-12,
-            wall_s: 0.0,
-        });
+        rows.push(volume_row(&m, &what)?);
     }
     Ok(())
 }
@@ -504,62 +497,10 @@ fn attracting_pair(
     let q = phi.sin() * psi.sin();
     let estimate: Vec<(f64, f64)> = (0..=30)
         .map(|i| 2.5 + 0.05 * i as f64)
-        .map(|d| (d, q * q * bessel_k1(d / lc) / lc))
+        .map(|d| (d, q * q * crate::observe::floating::bessel_k1(d / lc) / lc))
         .collect();
     Ok(vec![
         ("measured".to_string(), measured, true),
         ("linear superposition".to_string(), estimate, false),
     ])
-}
-
-/// The modified Bessel function $K_1(x)$, $x > 0$ (Abramowitz & Stegun 9.8.3, 9.8.7 and
-/// 9.8.8).
-fn bessel_k1(x: f64) -> f64 {
-    if x <= 2.0 {
-        let t = (x / 3.75).powi(2);
-        let i1 = x
-            * (0.5
-                + t * (0.87890594
-                    + t * (0.51498869
-                        + t * (0.15084934
-                            + t * (0.02658733 + t * (0.00301532 + t * 0.00032411))))));
-        let y = x * x / 4.0;
-        (x / 2.0).ln() * i1
-            + (1.0
-                + y * (0.15443144
-                    + y * (-0.67278579
-                        + y * (-0.18156897
-                            + y * (-0.01919402 + y * (-0.00110404 + y * (-0.00004686)))))))
-                / x
-    } else {
-        let y = 2.0 / x;
-        (-x).exp() / x.sqrt()
-            * (1.25331414
-                + y * (0.23498619
-                    + y * (-0.03655620
-                        + y * (0.01504268
-                            + y * (-0.00780353 + y * (0.00325614 + y * (-0.00068245)))))))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::bessel_k1;
-
-    /// $K_1$ against tabulated values (Abramowitz & Stegun Table 9.8).
-    #[test]
-    fn bessel_k1_matches_the_table() {
-        for (x, k1) in [
-            (0.5, 1.656_441_120),
-            (1.0, 0.601_907_230),
-            (2.0, 0.139_865_882),
-            (3.0, 0.040_156_431),
-        ] {
-            assert!(
-                (bessel_k1(x) - k1).abs() < 2e-7 * k1.max(1.0),
-                "K1({x}) = {} against {k1}",
-                bessel_k1(x)
-            );
-        }
-    }
 }
