@@ -404,3 +404,69 @@ fn two_floating_spheres_attract() {
     let c0 = metric(&s, "particle0_capillary_fx");
     assert!(c0 > 0.0, "capillary part {c0}");
 }
+
+/// `float_fixed_sphere_force.csv` at Bond 0.1 and `theta` degrees, interpolated linearly
+/// at the centre height `z` [R]: (F_cap, F_press) over 2 pi sigma R.
+fn held_forces(theta: f64, z: f64) -> (f64, f64) {
+    let path = root().join("../shared/reference/float_fixed_sphere_force.csv");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let mut rows: Vec<[f64; 3]> = lines
+        .map(|l| l.split(',').collect::<Vec<&str>>())
+        .filter(|c| c[col("B")] == "0.1" && c[col("theta_deg")].parse::<f64>().ok() == Some(theta))
+        .map(|c| {
+            let num = |n: &str| c[col(n)].parse::<f64>().unwrap();
+            [
+                num("zs_over_R"),
+                num("Fcap_over_2pi_sigma_R"),
+                num("Fpress_over_2pi_sigma_R"),
+            ]
+        })
+        .collect();
+    rows.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let k = rows.iter().position(|r| r[0] > z).unwrap();
+    assert!(k > 0, "height {z} below the table");
+    let (a, b) = (rows[k - 1], rows[k]);
+    let w = (z - a[0]) / (b[0] - a[0]);
+    (a[1] + w * (b[1] - a[1]), a[2] + w * (b[2] - a[2]))
+}
+
+/// Goal: a sphere held 0.43 R above a flat interface at Bond 0.1 and 90 degrees (4
+/// cells per radius, in a box 7 x 7 x 5 R, a third of the case's cells) raises a
+/// meniscus that pulls it down: its capillary force and its pressure force (the fluid
+/// load less that) within 0.05 x 2 pi sigma R of `float_fixed_sphere_force.csv` at its
+/// height above the far-field level (less the box's image shift), the capillary torque
+/// zero by symmetry, the load at rest (measured: -0.176 against -0.221, -0.0004 against
+/// 0.0068, torque 3e-13; the case's 10 x 10 x 6 R box: -0.159 against -0.199).
+#[test]
+fn a_held_sphere_feels_the_young_laplace_forces() {
+    let d = tmpdir("capillary_held");
+    let case = edited("cases/capillary/held_sphere.toml", &d, "held.toml", |t| {
+        t.replace("L = 10, H = 6,", "L = 7, H = 5,")
+            .replace("initial = \"3.03 - z\"", "initial = \"2.53 - z\"")
+            .replace("[[5.0, 5.0, 3.46]]", "[[3.5, 3.5, 2.96]]")
+    });
+    let s = run_case(&case, "N=4", 1, &d.join("o"));
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let z = metric(&s, "particle0_height_above_far_field") - metric(&s, "far_field_image_shift");
+    let (cap, press) = held_forces(90.0, z);
+    let got_cap = metric(&s, "particle0_capillary_fz") / two_pi;
+    let got_press = metric(&s, "particle0_fluid_fz") / two_pi - got_cap;
+    assert!(got_cap < 0.0, "capillary force {got_cap}");
+    assert!(
+        (got_cap - cap).abs() <= 0.05,
+        "capillary force {got_cap} against {cap} at {z} R"
+    );
+    assert!(
+        (got_press - press).abs() <= 0.05,
+        "pressure force {got_press} against {press} at {z} R"
+    );
+    for a in ["x", "y", "z"] {
+        let t = metric(&s, &format!("capillary_torque_{a}")) / two_pi;
+        assert!(t.abs() <= 1e-10, "capillary torque {a}: {t}");
+    }
+    assert!(metric(&s, "fluid_force_change_last") / two_pi <= 0.01);
+    assert!(metric(&s, "wetting_volume_error") <= 1e-12);
+}

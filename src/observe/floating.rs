@@ -13,7 +13,9 @@
 //! the waterline. Reported: `particle0_height_above_waterline`, `archimedes_height`, and
 //! `archimedes_depth_error`, their difference over the diameter; `heave_amplitude_first`
 //! and `heave_amplitude_last`, the largest distance from the final height over the first
-//! and the last fifth of the run.
+//! and the last fifth of the run; `fluid_force_change_last`, the largest difference of
+//! particle 0's fluid load along `up` from its final value over the last fifth (a held
+//! particle's forces at rest).
 //!
 //! **With a contact angle** (`[coupling.capillary]`): the vanishing-Bond equilibrium
 //! puts the centre $-R\cos\theta$ above the waterline (the flat interface meets the
@@ -48,6 +50,8 @@ use crate::step::Effects;
 pub struct FloatingObserver {
     down: Vec3,
     history: Vec<(f64, f64)>,
+    /// Particle 0's fluid load along `up`, every step.
+    load: Vec<(f64, f64)>,
     /// The contact angle of each material [degrees] (`[coupling.capillary]`).
     angles: Option<Vec<f64>>,
     /// The capillary length $\sqrt{\sigma / (\Delta\rho\, g)}$ (a contact angle, surface
@@ -79,6 +83,7 @@ impl FloatingObserver {
         Some(FloatingObserver {
             down,
             history: Vec::new(),
+            load: Vec::new(),
             angles,
             capillary_length,
         })
@@ -107,6 +112,9 @@ impl Observer for FloatingObserver {
                 self.history
                     .push((t, -p.dem.particles.x[k].dot(&self.down)));
             }
+        }
+        if let Some(f) = fx.coupling.as_ref().and_then(|c| c.fluid_force(0)) {
+            self.load.push((t, -f.dot(&self.down)));
         }
     }
 
@@ -196,6 +204,15 @@ impl Observer for FloatingObserver {
             };
             metrics.insert("heave_amplitude_first".into(), amplitude(0.0, 0.2));
             metrics.insert("heave_amplitude_last".into(), amplitude(0.8, 1.0));
+        }
+        if let Some(&(t_end, f_end)) = self.load.last() {
+            let change = self
+                .load
+                .iter()
+                .filter(|(t, _)| *t >= 0.8 * t_end)
+                .map(|(_, f)| (f - f_end).abs())
+                .fold(0.0, f64::max);
+            metrics.insert("fluid_force_change_last".into(), change);
         }
         Ok(())
     }

@@ -7,7 +7,8 @@
 //! mean over the same layers (3 %, [`crate::observe::plate`]), and how much it still
 //! moved over the last tenth of the run (1 %). `capillary.png` plots the rise against
 //! time with the exact values. Then the particles' wetting: the free sphere at vanishing
-//! Bond number (`free_spheres`), the sphere floating with gravity
+//! Bond number (`free_spheres`), the sphere held across the interface (`held_spheres`),
+//! the sphere floating with gravity
 //! (`floating_spheres`) and two floating spheres' attraction (`attracting_pair`,
 //! plotted in `capillary_pair.png`). `--reuse` reads back the runs already finished in
 //! the output folder.
@@ -129,6 +130,7 @@ pub fn run_validation(
         ));
     }
     free_spheres(out, cases, &reference, quick, &run_case, &mut rows)?;
+    held_spheres(out, cases, &reference, quick, &run_case, &mut rows)?;
     floating_spheres(out, cases, &reference, quick, &run_case, &mut rows)?;
     let pair = attracting_pair(out, cases, quick, &run_case, &mut rows)?;
     let plot = if rank == 0 {
@@ -159,7 +161,9 @@ pub fn run_validation(
                        meniscus_plate_fibre.csv at 30, 60 and 120 deg; a free sphere at a \
                        flat interface at vanishing Bond number against its equilibrium \
                        height -R cos(theta) (float_bo0_limits.csv) with Models A and B and \
-                       the contact-line force; a sphere floating with gravity (Bond 0.5, \
+                       the contact-line force; a sphere held across the interface (Bond \
+                       0.1, 60 and 90 deg) against the capillary and pressure forces of \
+                       float_fixed_sphere_force.csv; a sphere floating with gravity (Bond 0.5, \
                        density ratios 0.5-2) against float_sphere_equilibrium.csv, one too \
                        heavy to float; two floating spheres' attraction against their distance"
         .to_string();
@@ -286,14 +290,16 @@ const N_GRAVITY: u32 = 6;
 /// (a sign and a trend, not a height).
 const N_PAIR: u32 = 4;
 
-/// The sphere floating with gravity (`cases/capillary/float_gravity.toml`, Bond 0.5): its
-/// centre above the fitted far-field level at the end against
+/// The sphere floating with gravity (`cases/capillary/float_gravity.toml`, Bond 0.5):
+/// its centre above the fitted far-field level, less the box's
+/// image shift (the level an isolated sphere would see), at the end against
 /// `float_sphere_equilibrium.csv`'s primary root (0.05 R), for density ratios 0.5, 1 and
 /// 2 at 60°–120° with Model B, at 2 and 90° with Model A (at 90° the two models are one
 /// equation, both velocities along the solid normal: the runs agree) and with the
-/// contact-line force; how far it still moved over the last fifth of the run (0.05 R); a sphere of
-/// density 4 at 90°, for which the table has no root, sinks (its top ends below the
-/// far-field level). `--quick`: density 2 at 90° at 4 cells per radius (at 3 it sinks).
+/// contact-line force; how far it still moved
+/// over the last fifth of the run (0.05 R); a sphere of density 4 at 90° and Bond 0.5,
+/// for which the table has no root, sinks (its top ends below the far-field level).
+/// `--quick`: density 2 at 90° at 4 cells per radius (at 3 it sinks).
 fn floating_spheres(
     out: &Path,
     cases: &Path,
@@ -302,11 +308,10 @@ fn floating_spheres(
     run_case: &RunCase,
     rows: &mut Vec<Row>,
 ) -> Result<(), String> {
-    let bond = 0.5;
     let equilibria = super::table_where(
         reference,
         "float_sphere_equilibrium.csv",
-        &["D", "theta_deg", "zs_over_R"],
+        &["B", "D", "theta_deg", "zs_over_R"],
         |header, cells| {
             let col = |n: &str| {
                 header
@@ -314,32 +319,35 @@ fn floating_spheres(
                     .position(|h| *h == n)
                     .and_then(|i| cells.get(i))
             };
-            col("B").and_then(|b| b.parse::<f64>().ok()) == Some(bond)
-                && col("root") == Some(&"primary")
+            col("root") == Some(&"primary")
         },
     )?;
     let path = cases.join("capillary/float_gravity.toml");
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    // (density ratio, angle, model, force, cells per radius)
-    let runs: &[(f64, u32, &str, &str, u32)] = if quick {
-        &[(2.0, 90, "b", "csf", N_PAIR)]
+    // (Bond number, density ratio, angle, model, force, cells per radius)
+    let runs: &[(f64, f64, u32, &str, &str, u32)] = if quick {
+        &[(0.5, 2.0, 90, "b", "csf", N_PAIR)]
     } else {
         &[
-            (2.0, 90, "b", "csf", N_GRAVITY),
-            (1.0, 90, "b", "csf", N_GRAVITY),
-            (1.0, 60, "b", "csf", N_GRAVITY),
-            (2.0, 120, "b", "csf", N_GRAVITY),
-            (0.5, 60, "b", "csf", N_GRAVITY),
-            (2.0, 90, "a", "csf", N_GRAVITY),
-            (2.0, 90, "b", "ccf", N_GRAVITY),
-            (4.0, 90, "b", "csf", N_PAIR),
+            (0.5, 2.0, 90, "b", "csf", N_GRAVITY),
+            (0.5, 1.0, 90, "b", "csf", N_GRAVITY),
+            (0.5, 1.0, 60, "b", "csf", N_GRAVITY),
+            (0.5, 2.0, 120, "b", "csf", N_GRAVITY),
+            (0.5, 0.5, 60, "b", "csf", N_GRAVITY),
+            (0.5, 2.0, 90, "a", "csf", N_GRAVITY),
+            (0.5, 2.0, 90, "b", "ccf", N_GRAVITY),
+            (0.5, 4.0, 90, "b", "csf", N_PAIR),
         ]
     };
-    for &(density, theta, model, force, n) in runs {
+    for &(bond, density, theta, model, force, n) in runs {
         let expected = equilibria
             .iter()
-            .find(|r| (r[0] - density).abs() < 1e-9 && (r[1] - theta as f64).abs() < 1e-9)
-            .map(|r| r[2]);
+            .find(|r| {
+                (r[0] - bond).abs() < 1e-9
+                    && (r[1] - density).abs() < 1e-9
+                    && (r[2] - theta as f64).abs() < 1e-9
+            })
+            .map(|r| r[3]);
         // Placed where a flat interface at z = 2.53 meets it at its angle.
         let z0 = 2.53 - (theta as f64).to_radians().cos();
         let edited = wetting_edit(
@@ -357,15 +365,15 @@ fn floating_spheres(
             model.to_uppercase(),
             force.to_uppercase()
         );
-        let got = get(&m, "particle0_height_above_far_field", &what)?;
         let shift = get(&m, "far_field_image_shift", &what)?;
+        let got = get(&m, "particle0_height_above_far_field", &what)? - shift;
         match expected {
             Some(expected) => {
                 rows.push(Row {
                     label: format!(
                         "{what}: centre above the far-field level at rest [R] against \
-                         float_sphere_equilibrium.csv (the box's images raise the interface \
-                         at the sphere by {shift:.3} R)"
+                         float_sphere_equilibrium.csv (the fitted level raised by the box's \
+                         image shift {shift:.3} R)"
                     ),
                     value: got,
                     reference: expected,
@@ -503,4 +511,188 @@ fn attracting_pair(
         ("measured".to_string(), measured, true),
         ("linear superposition".to_string(), estimate, false),
     ])
+}
+
+/// Cells per sphere radius of the held sphere.
+const N_HELD: u32 = 4;
+
+/// The sphere held across the interface (`cases/capillary/held_sphere.toml`, Bond 0.1):
+/// its vertical capillary force, and its fluid load less that (the pressure force, the
+/// sphere at rest), against `float_fixed_sphere_force.csv`'s `F_cap` and `F_press`
+/// interpolated linearly at the measured centre height above the far-field level less
+/// the box's image shift (the level an isolated sphere would see), 0.05 × 2πσR; the
+/// capillary torque zero by symmetry; the load's change over the run's last fifth;
+/// the extension's volume error. At 90° 0.43 and 0.83 R above the initial interface
+/// and at 60° 0.1 and 0.87 R below it with Model B, at 60° and 0.1 R below with Model A
+/// and with the contact-line force; at 90° and 0.43 R also at 3 cells per radius (the
+/// error falls with resolution). `--quick`: 90°, 0.43 R.
+fn held_spheres(
+    out: &Path,
+    cases: &Path,
+    reference: &Path,
+    quick: bool,
+    run_case: &RunCase,
+    rows: &mut Vec<Row>,
+) -> Result<(), String> {
+    let bond = 0.1;
+    let forces = super::table_where(
+        reference,
+        "float_fixed_sphere_force.csv",
+        &[
+            "theta_deg",
+            "zs_over_R",
+            "Fcap_over_2pi_sigma_R",
+            "Fpress_over_2pi_sigma_R",
+        ],
+        |header, cells| {
+            let b = header
+                .iter()
+                .position(|h| *h == "B")
+                .and_then(|i| cells.get(i));
+            b.and_then(|b| b.parse::<f64>().ok()) == Some(bond)
+        },
+    )?;
+    let path = cases.join("capillary/held_sphere.toml");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    // (angle, model, force, centre above the initial flat interface [R], cells per radius)
+    let runs: &[(u32, &str, &str, f64, u32)] = if quick {
+        &[(90, "b", "csf", 0.43, N_HELD)]
+    } else {
+        &[
+            (90, "b", "csf", 0.43, N_HELD),
+            (90, "b", "csf", 0.83, N_HELD),
+            (60, "b", "csf", -0.1, N_HELD),
+            (60, "a", "csf", -0.1, N_HELD),
+            (60, "b", "ccf", -0.1, N_HELD),
+            (60, "b", "csf", -0.87, N_HELD),
+            (90, "b", "csf", 0.43, 3),
+        ]
+    };
+    let two_pi = 2.0 * std::f64::consts::PI;
+    // The capillary force's error of each run, by its row in `runs`.
+    let mut errors = Vec::new();
+    for &(theta, model, force, zs, n) in runs {
+        // The table's rows at this angle, by height: (z_s, F_cap, F_press).
+        let mut curve: Vec<(f64, f64, f64)> = forces
+            .iter()
+            .filter(|r| (r[0] - theta as f64).abs() < 1e-9)
+            .map(|r| (r[1], r[2], r[3]))
+            .collect();
+        curve.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let at = |z: f64, pick: fn(&(f64, f64, f64)) -> f64| {
+            let series: Vec<(f64, f64)> = curve.iter().map(|r| (r.0, pick(r))).collect();
+            crate::io::reference::interpolate(&series, z).ok_or_else(|| {
+                format!(
+                    "float_fixed_sphere_force.csv: height {z:.3} R outside the rows at \
+                     B = {bond}, {theta} deg"
+                )
+            })
+        };
+        let edited = wetting_edit(
+            &text,
+            ("contact_angle = 90.0", theta),
+            ("positions = [[5.0, 5.0, 3.46]]", [5.0, 5.0, 3.03 + zs]),
+            (model, force),
+        );
+        let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
+        let tag = format!("held{theta}-{zs}-{model}-{force}-N{n}");
+        let (m, wall, cells) = run_case(&case, n, out, &tag)?;
+        let what = format!(
+            "held sphere, B = {bond}, {theta} deg, model {}, {}, {n} cells per radius \
+             ({cells} cells)",
+            model.to_uppercase(),
+            force.to_uppercase()
+        );
+        let shift = get(&m, "far_field_image_shift", &what)?;
+        let height = get(&m, "particle0_height_above_far_field", &what)? - shift;
+        let capillary = get(&m, "particle0_capillary_fz", &what)? / two_pi;
+        let pressure = get(&m, "particle0_fluid_fz", &what)? / two_pi - capillary;
+        let what = format!("{what}, {height:.3} R above the far-field level");
+        errors.push((capillary - at(height, |r| r.1)?).abs());
+        for (name, got, expected) in [
+            ("capillary force F_cap", capillary, at(height, |r| r.1)?),
+            (
+                "pressure force F_press (fluid load less F_cap)",
+                pressure,
+                at(height, |r| r.2)?,
+            ),
+        ] {
+            rows.push(Row {
+                label: format!(
+                    "{what}: vertical {name} [2 pi sigma R] against \
+                     float_fixed_sphere_force.csv at that height (the fitted level \
+                     raised by the box's image shift {shift:.3} R)"
+                ),
+                value: got,
+                reference: expected,
+                error: (got - expected).abs(),
+                tolerance: 0.05,
+                wall_s: if name.starts_with("capillary") {
+                    wall
+                } else {
+                    0.0
+                },
+            });
+        }
+        let torque = ["x", "y", "z"]
+            .iter()
+            .map(|a| get(&m, &format!("capillary_torque_{a}"), &what))
+            .collect::<Result<Vec<_>, _>>()?
+            .iter()
+            .map(|t| t * t)
+            .sum::<f64>()
+            .sqrt()
+            / two_pi;
+        rows.push(Row {
+            label: format!(
+                "{what}: capillary torque about the centre [2 pi sigma R^2] (zero by symmetry)"
+            ),
+            value: torque,
+            reference: 0.0,
+            error: torque,
+            tolerance: 1e-10,
+            wall_s: 0.0,
+        });
+        let change = get(&m, "fluid_force_change_last", &what)? / two_pi;
+        rows.push(Row {
+            label: format!(
+                "{what}: the vertical fluid load's largest change over the run's last fifth \
+                 [2 pi sigma R] (at rest)"
+            ),
+            value: change,
+            reference: 0.0,
+            error: change,
+            tolerance: 0.01,
+            wall_s: 0.0,
+        });
+        rows.push(volume_row(&m, &what)?);
+    }
+    // The same sphere at two resolutions: the capillary force's error falls.
+    let same = |a: usize, b: usize| {
+        runs[a].0 == runs[b].0
+            && runs[a].1 == runs[b].1
+            && runs[a].2 == runs[b].2
+            && runs[a].3 == runs[b].3
+    };
+    for (fine, coarse) in (0..runs.len()).flat_map(|a| (0..runs.len()).map(move |b| (a, b))) {
+        let (nf, nc) = (runs[fine].4, runs[coarse].4);
+        if nf > nc && same(fine, coarse) {
+            let (ef, ec) = (errors[fine], errors[coarse]);
+            let order = (ec / ef).ln() / (nf as f64 / nc as f64).ln();
+            rows.push(Row {
+                label: format!(
+                    "held sphere, {} deg, {} R: the capillary force's error at {nf} cells per \
+                     radius less at {nc} [2 pi sigma R] (it falls with resolution; observed \
+                     order {order:.2})",
+                    runs[fine].0, runs[fine].3
+                ),
+                value: ef - ec,
+                reference: 0.0,
+                error: (ef - ec).max(0.0),
+                tolerance: 0.0,
+                wall_s: 0.0,
+            });
+        }
+    }
+    Ok(())
 }
