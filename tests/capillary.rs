@@ -357,15 +357,16 @@ fn the_far_field_level_of_a_flat_interface_is_its_height() {
 
 /// Goal: with gravity (Bond 0.5) a sphere twice the liquid's density floats at 90
 /// degrees with its centre within 0.05 R of float_sphere_equilibrium.csv's height
-/// (-0.693 R) above the fitted far-field level, at rest; one of four times the liquid's
-/// density, for which the table has no equilibrium, sinks (its top ends below the
-/// level). 4 cells per radius (measured: -0.735 R, 0.042 R deep; 0.005 R at 6).
+/// (-0.693 R) above the fitted far-field level plus the images' shift (the level an
+/// isolated sphere would see), at rest; one of four times the liquid's density, for
+/// which the table has no equilibrium, sinks (its top ends below the level). 4 cells
+/// per radius (from the fitted level alone it sat 0.042 R deep; at 6, 0.012 R high).
 #[test]
 fn a_heavy_sphere_floats_with_gravity_and_a_heavier_one_sinks() {
     let d = tmpdir("capillary_float_gravity");
     let case = edited(FLOAT_GRAVITY, &d, "d2.toml", |t| t);
     let s = run_case(&case, "N=4", 1, &d.join("d2"));
-    let got = metric(&s, "particle0_height_above_far_field");
+    let got = metric(&s, "particle0_height_above_far_field") - metric(&s, "far_field_image_shift");
     let expected = gravity_equilibrium(2.0, 90.0);
     assert!(
         (got - expected).abs() <= 0.05,
