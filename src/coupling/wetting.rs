@@ -42,7 +42,9 @@
 //!   steady state matters, so the local step changes nothing but the iteration count;
 //! - the face-area average of the advective term (Eqs. 25–26) is optional
 //!   (`filter_passes`, default 0): it replaces Nguyen's diffusion step in the paper, and
-//!   it is not needed for stability with the upwind term;
+//!   it is not needed for stability with the upwind term. It is not validated: with 2
+//!   passes a sphere held across the interface loses its symmetry (capillary torque
+//!   0.11 × 2πσR², the vertical force of the wrong sign), a defect still open;
 //! - **convergence** (the paper gives no pseudo-time step, count or criterion): the
 //!   pseudo-steps stop when no cell's $\alpha$ changes by more than `tolerance` in one, or
 //!   at `max_iterations` (counted in `wetting_unconverged_steps`). Each pseudo-step is
