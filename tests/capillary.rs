@@ -320,21 +320,38 @@ const FLOAT_GRAVITY: &str = "cases/capillary/float_gravity.toml";
 /// `float_sphere_equilibrium.csv`'s primary equilibrium height z_s / R at Bond 0.5 for
 /// density ratio `d` and angle `theta`.
 fn gravity_equilibrium(d: f64, theta: f64) -> f64 {
-    let path = root().join("../shared/reference/float_sphere_equilibrium.csv");
+    let num = |r: &Row, n: &str| r[n].parse::<f64>().ok();
+    reference_rows("float_sphere_equilibrium.csv")
+        .iter()
+        .find(|r| {
+            r["B"] == "0.5"
+                && num(r, "D") == Some(d)
+                && num(r, "theta_deg") == Some(theta)
+                && r["root"] == "primary"
+        })
+        .and_then(|r| num(r, "zs_over_R"))
+        .unwrap_or_else(|| panic!("no primary row for B 0.5, D {d}, {theta} deg"))
+}
+
+/// A reference table's data row, by column name.
+type Row = std::collections::HashMap<String, String>;
+
+/// The data rows of `../shared/reference/{file}`.
+fn reference_rows(file: &str) -> Vec<Row> {
+    let path = root().join("../shared/reference").join(file);
     let text = std::fs::read_to_string(&path).unwrap();
     let mut lines = text.lines().filter(|l| !l.starts_with('#'));
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
     lines
-        .map(|l| l.split(',').collect::<Vec<&str>>())
-        .find(|c| {
-            c[col("B")] == "0.5"
-                && c[col("D")].parse::<f64>().ok() == Some(d)
-                && c[col("theta_deg")].parse::<f64>().ok() == Some(theta)
-                && c[col("root")] == "primary"
+        .map(|l| {
+            let cells = l.split(',').map(|c| c.trim().to_string());
+            header
+                .iter()
+                .map(|h| h.trim().to_string())
+                .zip(cells)
+                .collect()
         })
-        .map(|c| c[col("zs_over_R")].parse().unwrap())
-        .unwrap_or_else(|| panic!("no primary row for B 0.5, D {d}, {theta} deg"))
+        .collect()
 }
 
 /// Goal: the far-field fit of the floating observer returns a flat interface's level
@@ -409,29 +426,22 @@ fn two_floating_spheres_attract() {
 /// `float_fixed_sphere_force.csv` at Bond 0.1 and `theta` degrees, interpolated linearly
 /// at the centre height `z` [R]: (F_cap, F_press) over 2 pi sigma R.
 fn held_forces(theta: f64, z: f64) -> (f64, f64) {
-    let path = root().join("../shared/reference/float_fixed_sphere_force.csv");
-    let text = std::fs::read_to_string(&path).unwrap();
-    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
-    let mut rows: Vec<[f64; 3]> = lines
-        .map(|l| l.split(',').collect::<Vec<&str>>())
-        .filter(|c| c[col("B")] == "0.1" && c[col("theta_deg")].parse::<f64>().ok() == Some(theta))
-        .map(|c| {
-            let num = |n: &str| c[col(n)].parse::<f64>().unwrap();
-            [
-                num("zs_over_R"),
-                num("Fcap_over_2pi_sigma_R"),
-                num("Fpress_over_2pi_sigma_R"),
-            ]
-        })
+    let num = |r: &Row, n: &str| r[n].parse::<f64>().unwrap();
+    let table = reference_rows("float_fixed_sphere_force.csv");
+    let mut rows: Vec<&Row> = table
+        .iter()
+        .filter(|r| r["B"] == "0.1" && num(r, "theta_deg") == theta)
         .collect();
-    rows.sort_by(|a, b| a[0].total_cmp(&b[0]));
-    let k = rows.iter().position(|r| r[0] > z).unwrap();
-    assert!(k > 0, "height {z} below the table");
-    let (a, b) = (rows[k - 1], rows[k]);
-    let w = (z - a[0]) / (b[0] - a[0]);
-    (a[1] + w * (b[1] - a[1]), a[2] + w * (b[2] - a[2]))
+    rows.sort_by(|a, b| num(a, "zs_over_R").total_cmp(&num(b, "zs_over_R")));
+    let at = |column: &str| {
+        let series: Vec<(f64, f64)> = rows
+            .iter()
+            .map(|r| (num(r, "zs_over_R"), num(r, column)))
+            .collect();
+        meniscus::io::reference::interpolate(&series, z)
+            .unwrap_or_else(|| panic!("height {z} outside the table at {theta} deg"))
+    };
+    (at("Fcap_over_2pi_sigma_R"), at("Fpress_over_2pi_sigma_R"))
 }
 
 /// Goal: a sphere held 0.43 R above a flat interface at Bond 0.1 and 90 degrees (4

@@ -194,28 +194,30 @@ impl Observer for FloatingObserver {
                 (above - expected).abs() / (2.0 * r),
             );
         }
-        if let Some(&(t_end, z_end)) = self.history.last() {
-            let amplitude = |a: f64, b: f64| {
-                self.history
-                    .iter()
-                    .filter(|(t, _)| *t >= a * t_end && *t <= b * t_end)
-                    .map(|(_, z)| (z - z_end).abs())
-                    .fold(0.0, f64::max)
-            };
-            metrics.insert("heave_amplitude_first".into(), amplitude(0.0, 0.2));
-            metrics.insert("heave_amplitude_last".into(), amplitude(0.8, 1.0));
+        if let Some(first) = away_from_last(&self.history, 0.0, 0.2) {
+            metrics.insert("heave_amplitude_first".into(), first);
         }
-        if let Some(&(t_end, f_end)) = self.load.last() {
-            let change = self
-                .load
-                .iter()
-                .filter(|(t, _)| *t >= 0.8 * t_end)
-                .map(|(_, f)| (f - f_end).abs())
-                .fold(0.0, f64::max);
+        if let Some(last) = away_from_last(&self.history, 0.8, 1.0) {
+            metrics.insert("heave_amplitude_last".into(), last);
+        }
+        if let Some(change) = away_from_last(&self.load, 0.8, 1.0) {
             metrics.insert("fluid_force_change_last".into(), change);
         }
         Ok(())
     }
+}
+
+/// The largest distance of a series' values from its last one over the times between
+/// the fractions `a` and `b` of its last time (`None` when empty).
+fn away_from_last(series: &[(f64, f64)], a: f64, b: f64) -> Option<f64> {
+    let &(t_end, v_end) = series.last()?;
+    Some(
+        series
+            .iter()
+            .filter(|(t, _)| *t >= a * t_end && *t <= b * t_end)
+            .map(|(_, v)| (v - v_end).abs())
+            .fold(0.0, f64::max),
+    )
 }
 
 /// The linearised far field of a particle at an interface in a box (module doc).
@@ -374,23 +376,32 @@ pub fn bessel_k1(x: f64) -> f64 {
 mod tests {
     use super::{bessel_k0, bessel_k1, cap_height};
 
+    /// `f` within 2e-7 (relative beyond 1) of the tabulated `(x, f(x))`.
+    fn matches(name: &str, f: fn(f64) -> f64, table: &[(f64, f64)]) {
+        for &(x, exact) in table {
+            assert!(
+                (f(x) - exact).abs() < 2e-7 * exact.max(1.0),
+                "{name}({x}) = {} against {exact}",
+                f(x)
+            );
+        }
+    }
+
     /// $K_0$ against tabulated values (Abramowitz & Stegun Table 9.8).
     #[test]
     fn bessel_k0_matches_the_table() {
-        for (x, k0) in [
-            (0.1, 2.427_069_025),
-            (0.5, 0.924_419_071),
-            (1.0, 0.421_024_438),
-            (2.0, 0.113_893_873),
-            (3.0, 0.034_739_504),
-            (5.0, 0.003_691_098),
-        ] {
-            assert!(
-                (bessel_k0(x) - k0).abs() < 2e-7 * k0.max(1.0),
-                "K0({x}) = {} against {k0}",
-                bessel_k0(x)
-            );
-        }
+        matches(
+            "K0",
+            bessel_k0,
+            &[
+                (0.1, 2.427_069_025),
+                (0.5, 0.924_419_071),
+                (1.0, 0.421_024_438),
+                (2.0, 0.113_893_873),
+                (3.0, 0.034_739_504),
+                (5.0, 0.003_691_098),
+            ],
+        );
     }
 
     /// The cap of half the sphere is its radius high; a cap of volume 5 pi r^3 / 24 is
@@ -407,17 +418,15 @@ mod tests {
     /// $K_1$ against tabulated values (Abramowitz & Stegun Table 9.8).
     #[test]
     fn bessel_k1_matches_the_table() {
-        for (x, k1) in [
-            (0.5, 1.656_441_120),
-            (1.0, 0.601_907_230),
-            (2.0, 0.139_865_882),
-            (3.0, 0.040_156_431),
-        ] {
-            assert!(
-                (bessel_k1(x) - k1).abs() < 2e-7 * k1.max(1.0),
-                "K1({x}) = {} against {k1}",
-                bessel_k1(x)
-            );
-        }
+        matches(
+            "K1",
+            bessel_k1,
+            &[
+                (0.5, 1.656_441_120),
+                (1.0, 0.601_907_230),
+                (2.0, 0.139_865_882),
+                (3.0, 0.040_156_431),
+            ],
+        );
     }
 }

@@ -258,6 +258,19 @@ fn wetting_edit(text: &str, angle: (&str, u32), at: (&str, [f64; 3]), how: (&str
         )
 }
 
+/// The cell of column `name` in a reference table's row (`header`, `cells`).
+fn cell<'a>(header: &[&str], cells: &[&'a str], name: &str) -> Option<&'a str> {
+    header
+        .iter()
+        .position(|h| *h == name)
+        .and_then(|i| cells.get(i).copied())
+}
+
+/// Whether a reference table's row is at Bond number `bond` (its column `B`).
+fn bond_is(header: &[&str], cells: &[&str], bond: f64) -> bool {
+    cell(header, cells, "B").and_then(|b| b.parse::<f64>().ok()) == Some(bond)
+}
+
 /// The row of a run's largest change of the fluid's liquid volume by an extension
 /// (1e-12, relative), with its mean pseudo-time steps.
 fn volume_row(m: &crate::effect::Metrics, what: &str) -> Result<Row, String> {
@@ -297,8 +310,8 @@ const N_PAIR: u32 = 4;
 /// 2 at 60°–120° with Model B, at 2 and 90° with Model A (at 90° the two models are one
 /// equation, both velocities along the solid normal: the runs agree) and with the
 /// contact-line force; how far it still moved
-/// over the last fifth of the run (0.05 R); a sphere of density 4 at 90° and Bond 0.5,
-/// for which the table has no root, sinks (its top ends below the far-field level).
+/// over the last fifth of the run (0.05 R); a sphere of density 4 at 90°, for which the
+/// table has no root, sinks (its top ends below the far-field level).
 /// `--quick`: density 2 at 90° at 4 cells per radius (at 3 it sinks).
 fn floating_spheres(
     out: &Path,
@@ -308,46 +321,37 @@ fn floating_spheres(
     run_case: &RunCase,
     rows: &mut Vec<Row>,
 ) -> Result<(), String> {
+    let bond = 0.5;
     let equilibria = super::table_where(
         reference,
         "float_sphere_equilibrium.csv",
-        &["B", "D", "theta_deg", "zs_over_R"],
+        &["D", "theta_deg", "zs_over_R"],
         |header, cells| {
-            let col = |n: &str| {
-                header
-                    .iter()
-                    .position(|h| *h == n)
-                    .and_then(|i| cells.get(i))
-            };
-            col("root") == Some(&"primary")
+            bond_is(header, cells, bond) && cell(header, cells, "root") == Some("primary")
         },
     )?;
     let path = cases.join("capillary/float_gravity.toml");
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    // (Bond number, density ratio, angle, model, force, cells per radius)
-    let runs: &[(f64, f64, u32, &str, &str, u32)] = if quick {
-        &[(0.5, 2.0, 90, "b", "csf", N_PAIR)]
+    // (density ratio, angle, model, force, cells per radius)
+    let runs: &[(f64, u32, &str, &str, u32)] = if quick {
+        &[(2.0, 90, "b", "csf", N_PAIR)]
     } else {
         &[
-            (0.5, 2.0, 90, "b", "csf", N_GRAVITY),
-            (0.5, 1.0, 90, "b", "csf", N_GRAVITY),
-            (0.5, 1.0, 60, "b", "csf", N_GRAVITY),
-            (0.5, 2.0, 120, "b", "csf", N_GRAVITY),
-            (0.5, 0.5, 60, "b", "csf", N_GRAVITY),
-            (0.5, 2.0, 90, "a", "csf", N_GRAVITY),
-            (0.5, 2.0, 90, "b", "ccf", N_GRAVITY),
-            (0.5, 4.0, 90, "b", "csf", N_PAIR),
+            (2.0, 90, "b", "csf", N_GRAVITY),
+            (1.0, 90, "b", "csf", N_GRAVITY),
+            (1.0, 60, "b", "csf", N_GRAVITY),
+            (2.0, 120, "b", "csf", N_GRAVITY),
+            (0.5, 60, "b", "csf", N_GRAVITY),
+            (2.0, 90, "a", "csf", N_GRAVITY),
+            (2.0, 90, "b", "ccf", N_GRAVITY),
+            (4.0, 90, "b", "csf", N_PAIR),
         ]
     };
-    for &(bond, density, theta, model, force, n) in runs {
+    for &(density, theta, model, force, n) in runs {
         let expected = equilibria
             .iter()
-            .find(|r| {
-                (r[0] - bond).abs() < 1e-9
-                    && (r[1] - density).abs() < 1e-9
-                    && (r[2] - theta as f64).abs() < 1e-9
-            })
-            .map(|r| r[3]);
+            .find(|r| (r[0] - density).abs() < 1e-9 && (r[1] - theta as f64).abs() < 1e-9)
+            .map(|r| r[2]);
         // Placed where a flat interface at z = 2.53 meets it at its angle.
         let z0 = 2.53 - (theta as f64).to_radians().cos();
         let edited = wetting_edit(
@@ -544,13 +548,7 @@ fn held_spheres(
             "Fcap_over_2pi_sigma_R",
             "Fpress_over_2pi_sigma_R",
         ],
-        |header, cells| {
-            let b = header
-                .iter()
-                .position(|h| *h == "B")
-                .and_then(|i| cells.get(i));
-            b.and_then(|b| b.parse::<f64>().ok()) == Some(bond)
-        },
+        |header, cells| bond_is(header, cells, bond),
     )?;
     let path = cases.join("capillary/held_sphere.toml");
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -608,13 +606,15 @@ fn held_spheres(
         let capillary = get(&m, "particle0_capillary_fz", &what)? / two_pi;
         let pressure = get(&m, "particle0_fluid_fz", &what)? / two_pi - capillary;
         let what = format!("{what}, {height:.3} R above the far-field level");
-        errors.push((capillary - at(height, |r| r.1)?).abs());
-        for (name, got, expected) in [
-            ("capillary force F_cap", capillary, at(height, |r| r.1)?),
+        let expected_capillary = at(height, |r| r.1)?;
+        errors.push((capillary - expected_capillary).abs());
+        for (name, got, expected, wall_s) in [
+            ("capillary force F_cap", capillary, expected_capillary, wall),
             (
                 "pressure force F_press (fluid load less F_cap)",
                 pressure,
                 at(height, |r| r.2)?,
+                0.0,
             ),
         ] {
             rows.push(Row {
@@ -627,11 +627,7 @@ fn held_spheres(
                 reference: expected,
                 error: (got - expected).abs(),
                 tolerance: 0.05,
-                wall_s: if name.starts_with("capillary") {
-                    wall
-                } else {
-                    0.0
-                },
+                wall_s,
             });
         }
         let torque = ["x", "y", "z"]
@@ -668,31 +664,27 @@ fn held_spheres(
         rows.push(volume_row(&m, &what)?);
     }
     // The same sphere at two resolutions: the capillary force's error falls.
-    let same = |a: usize, b: usize| {
-        runs[a].0 == runs[b].0
-            && runs[a].1 == runs[b].1
-            && runs[a].2 == runs[b].2
-            && runs[a].3 == runs[b].3
-    };
-    for (fine, coarse) in (0..runs.len()).flat_map(|a| (0..runs.len()).map(move |b| (a, b))) {
-        let (nf, nc) = (runs[fine].4, runs[coarse].4);
-        if nf > nc && same(fine, coarse) {
-            let (ef, ec) = (errors[fine], errors[coarse]);
-            let order = (ec / ef).ln() / (nf as f64 / nc as f64).ln();
-            rows.push(Row {
-                label: format!(
-                    "held sphere, {} deg, {} R: the capillary force's error at {nf} cells per \
-                     radius less at {nc} [2 pi sigma R] (it falls with resolution; observed \
-                     order {order:.2})",
-                    runs[fine].0, runs[fine].3
-                ),
-                value: ef - ec,
-                reference: 0.0,
-                error: (ef - ec).max(0.0),
-                tolerance: 0.0,
-                wall_s: 0.0,
-            });
-        }
+    let key = |r: &(u32, &'static str, &'static str, f64, u32)| (r.0, r.1, r.2, r.3);
+    for (coarse, c) in runs.iter().enumerate() {
+        let Some(fine) = runs.iter().position(|f| key(f) == key(c) && f.4 > c.4) else {
+            continue;
+        };
+        let (nf, nc) = (runs[fine].4, c.4);
+        let (ef, ec) = (errors[fine], errors[coarse]);
+        let order = (ec / ef).ln() / (nf as f64 / nc as f64).ln();
+        rows.push(Row {
+            label: format!(
+                "held sphere, {} deg, {} R: the capillary force's error at {nf} cells per \
+                 radius less at {nc} [2 pi sigma R] (it falls with resolution; observed \
+                 order {order:.2})",
+                c.0, c.3
+            ),
+            value: ef - ec,
+            reference: 0.0,
+            error: (ef - ec).max(0.0),
+            tolerance: 0.0,
+            wall_s: 0.0,
+        });
     }
     Ok(())
 }
