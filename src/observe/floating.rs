@@ -36,7 +36,12 @@
 //! `particle0_height_above_far_field` (the centre above $h_\infty$), `far_field_level`,
 //! `far_field_amplitude` ($A$) and `far_field_image_shift`, $A \sum_{i \ne 0}
 //! K_0(d_i / \ell_c)$, how much the images raise the interface at the particle: the
-//! estimated difference from an isolated sphere.
+//! estimated difference from an isolated sphere. And the meniscus's shape:
+//! `particle0_meniscus_rise_{d}r`, the mean liquid column over the ring of cells whose
+//! centres lie within half a cell of the distance $d = 1.5, 2, 3\,R$ from the axis
+//! (clear of the particle from 3 cells per radius on) above the far-field level raised by that shift (the
+//! images' field varies by a few per cent over these rings), to be set against the
+//! exact meniscus ([`super::young_laplace`]).
 
 use std::path::Path;
 
@@ -45,6 +50,10 @@ use crate::case::Case;
 use crate::effect::Metrics;
 use crate::mesh::{Mesh, Vec3};
 use crate::step::Effects;
+
+/// The distances from particle 0's axis, in radii, of the rings whose mean liquid
+/// column is reported against the far-field level (module doc).
+const RINGS: [f64; 3] = [1.5, 2.0, 3.0];
 
 /// Particle 0's height, every step.
 pub struct FloatingObserver {
@@ -176,6 +185,25 @@ impl Observer for FloatingObserver {
             metrics.insert("far_field_level".into(), fit.level);
             metrics.insert("far_field_amplitude".into(), fit.amplitude);
             metrics.insert("far_field_image_shift".into(), fit.image_shift);
+            // The meniscus's rise on rings around the particle's axis.
+            let base = fit.level + fit.image_shift;
+            for ring in RINGS {
+                let d = ring * r;
+                let (mut liquid, mut vol) = (0.0, 0.0);
+                for c in 0..mesh.n_owned {
+                    let q = mesh.cell_centre[c] - x;
+                    let q = (q - q.dot(&up) * up).norm();
+                    if (q - d).abs() < 0.5 * cell {
+                        liquid += fs.alpha.values[c] * mesh.cell_volume[c];
+                        vol += mesh.cell_volume[c];
+                    }
+                }
+                let (liquid, vol) = (mesh.sum(liquid), mesh.sum(vol));
+                if vol > 0.0 {
+                    let level = lo - 0.5 * cell + liquid / vol * height;
+                    metrics.insert(format!("particle0_meniscus_rise_{ring}r"), level - base);
+                }
+            }
         }
         if let Some(angles) = &self.angles {
             let theta = angles[dem.particles.material[k] as usize].to_radians();

@@ -12,6 +12,7 @@
 //! - [`bubble`]: a rising bubble's benchmark quantities (Hysing et al. 2009);
 //! - [`settling`]: the settling of resolved particles against `[coupling.reference]`;
 //! - [`floating`]: a particle floating at the free surface against Archimedes;
+//! - [`young_laplace`]: the exact meniscus of a sphere held across the interface;
 //! - [`compare`]: fields sampled along a line against a reference CSV (`[[compare]]`);
 //! - [`ShapeObserver`]: the L1 shape error of a prescribed flow that returns the liquid
 //!   to its start.
@@ -24,6 +25,7 @@ pub mod front;
 pub mod plate;
 pub mod sessile;
 pub mod settling;
+pub mod young_laplace;
 
 use std::path::Path;
 

@@ -21,6 +21,7 @@ use super::dem::{finish, Outcome, Row, Validation};
 use super::{get, table};
 use crate::case::Case;
 use crate::observe::plate::plate_profile;
+use crate::observe::young_laplace::HeldMeniscus;
 
 /// One run of the validation: the case at `N` cells per radius into `out/tag`; its
 /// metrics, wall time and cells.
@@ -525,7 +526,9 @@ const N_HELD: u32 = 4;
 /// sphere at rest), against `float_fixed_sphere_force.csv`'s `F_cap` and `F_press`
 /// interpolated linearly at the measured centre height above the far-field level less
 /// the box's image shift (the level an isolated sphere would see), 0.05 × 2πσR; the
-/// capillary torque zero by symmetry; the load's change over the run's last fifth;
+/// capillary torque zero by symmetry; the meniscus's rise 1.5 and 3 R from the axis
+/// against the exact meniscus at that height ([`HeldMeniscus`]; 0.05 R, the table's
+/// tolerance for the contact line); the load's change over the run's last fifth;
 /// the extension's volume error. At 90° 0.43 and 0.83 R above the initial interface
 /// and at 60° 0.1 and 0.87 R below it with Model B, at 60° and 0.1 R below with Model A
 /// and with the contact-line force; at 90° and 0.43 R also at 3 cells per radius (the
@@ -649,6 +652,31 @@ fn held_spheres(
             tolerance: 1e-10,
             wall_s: 0.0,
         });
+        // The meniscus itself against the exact one at the same height.
+        let exact = HeldMeniscus::new(height, (theta as f64).to_radians(), bond.powf(-0.5))
+            .ok_or_else(|| format!("{what}: no exact meniscus at this height"))?;
+        for ring in ["1.5", "3"] {
+            let d: f64 = ring.parse().map_err(|e| format!("{ring}: {e}"))?;
+            let got = get(&m, &format!("particle0_meniscus_rise_{ring}r"), &what)?;
+            let expected = exact
+                .height(d)
+                .ok_or_else(|| format!("{what}: {d} R lies inside the contact line"))?;
+            rows.push(Row {
+                label: format!(
+                    "{what}: the meniscus's rise {d} R from the axis above the far field [R] \
+                     against the exact axisymmetric Young-Laplace meniscus at that height \
+                     (its contact line at {:.1} deg from the bottom pole, {:.3} R up; the \
+                     table's 0.05 R for the contact line)",
+                    exact.phi.to_degrees(),
+                    exact.z_contact
+                ),
+                value: got,
+                reference: expected,
+                error: (got - expected).abs(),
+                tolerance: 0.05,
+                wall_s: 0.0,
+            });
+        }
         let change = get(&m, "fluid_force_change_last", &what)? / two_pi;
         rows.push(Row {
             label: format!(
