@@ -150,21 +150,31 @@ impl Observer for FloatingObserver {
         // The waterline far from the particle.
         let (mut liquid, mut vol) = (0.0, 0.0);
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let cell =
+            (mesh.sum(mesh.cell_volume[..mesh.n_owned].iter().sum()) / mesh.n_global as f64).cbrt();
+        // Liquid and volume on each of the rings (module doc).
+        let mut rings = [(0.0, 0.0); RINGS.len()];
         for c in 0..mesh.n_owned {
             let d = mesh.cell_centre[c] - x;
             let h = d.dot(&up);
             lo = lo.min(mesh.cell_centre[c].dot(&up));
             hi = hi.max(mesh.cell_centre[c].dot(&up));
-            if (d - h * up).norm() > 2.0 * r {
-                liquid += fs.alpha.values[c] * mesh.cell_volume[c];
-                vol += mesh.cell_volume[c];
+            let (a, v) = (fs.alpha.values[c], mesh.cell_volume[c]);
+            let across = (d - h * up).norm();
+            if across > 2.0 * r {
+                liquid += a * v;
+                vol += v;
+            }
+            for (ring, sums) in RINGS.iter().zip(rings.iter_mut()) {
+                if (across - ring * r).abs() < 0.5 * cell {
+                    sums.0 += a * v;
+                    sums.1 += v;
+                }
             }
         }
         let (liquid, vol) = (mesh.sum(liquid), mesh.sum(vol));
         // The domain's extent along gravity: the cells' centres' span and a cell.
         let (lo, hi) = (-mesh.max(-lo), mesh.max(hi));
-        let cell =
-            (mesh.sum(mesh.cell_volume[..mesh.n_owned].iter().sum()) / mesh.n_global as f64).cbrt();
         let height = hi - lo + cell;
         if vol <= 0.0 {
             return Ok(());
@@ -187,17 +197,7 @@ impl Observer for FloatingObserver {
             metrics.insert("far_field_image_shift".into(), fit.image_shift);
             // The meniscus's rise on rings around the particle's axis.
             let base = fit.level + fit.image_shift;
-            for ring in RINGS {
-                let d = ring * r;
-                let (mut liquid, mut vol) = (0.0, 0.0);
-                for c in 0..mesh.n_owned {
-                    let q = mesh.cell_centre[c] - x;
-                    let q = (q - q.dot(&up) * up).norm();
-                    if (q - d).abs() < 0.5 * cell {
-                        liquid += fs.alpha.values[c] * mesh.cell_volume[c];
-                        vol += mesh.cell_volume[c];
-                    }
-                }
+            for (ring, (liquid, vol)) in RINGS.iter().zip(rings) {
                 let (liquid, vol) = (mesh.sum(liquid), mesh.sum(vol));
                 if vol > 0.0 {
                     let level = lo - 0.5 * cell + liquid / vol * height;

@@ -28,6 +28,13 @@ use crate::observe::young_laplace::HeldMeniscus;
 type RunCase<'a> =
     dyn Fn(&Case, u32, &Path, &str) -> Result<(crate::effect::Metrics, f64, usize), String> + 'a;
 
+/// The path and text of the case `name` under `cases`.
+fn case_text(cases: &Path, name: &str) -> Result<(std::path::PathBuf, String), String> {
+    let path = cases.join(name);
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok((path, text))
+}
+
 /// The validation (rank 0 writes `validation.json` and the plot into `out`).
 pub fn run_validation(
     out: &Path,
@@ -74,8 +81,7 @@ pub fn run_validation(
         wall_s: 0.0,
     });
 
-    let path = cases.join("capillary/plate.toml");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let (path, text) = case_text(cases, "capillary/plate.toml")?;
     let runs: &[(u32, u32)] = if quick {
         &[(60, 8)]
     } else {
@@ -195,8 +201,7 @@ fn free_spheres(
         None,
         &["theta_deg", "zs_eq_over_R"],
     )?;
-    let path = cases.join("capillary/free_sphere.toml");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let (path, text) = case_text(cases, "capillary/free_sphere.toml")?;
     let runs: &[(u32, &str, &str, u32)] = if quick {
         &[(60, "b", "csf", N_SPHERE)]
     } else {
@@ -331,8 +336,7 @@ fn floating_spheres(
             bond_is(header, cells, bond) && cell(header, cells, "root") == Some("primary")
         },
     )?;
-    let path = cases.join("capillary/float_gravity.toml");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let (path, text) = case_text(cases, "capillary/float_gravity.toml")?;
     // (density ratio, angle, model, force, cells per radius)
     let runs: &[(f64, u32, &str, &str, u32)] = if quick {
         &[(2.0, 90, "b", "csf", N_PAIR)]
@@ -434,8 +438,7 @@ fn attracting_pair(
     run_case: &RunCase,
     rows: &mut Vec<Row>,
 ) -> Result<Vec<crate::io::plot::Series>, String> {
-    let path = cases.join("capillary/float_pair.toml");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let (path, text) = case_text(cases, "capillary/float_pair.toml")?;
     let runs: &[(f64, u32)] = if quick {
         &[(2.5, N_PAIR)]
     } else {
@@ -553,8 +556,7 @@ fn held_spheres(
         ],
         |header, cells| bond_is(header, cells, bond),
     )?;
-    let path = cases.join("capillary/held_sphere.toml");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let (path, text) = case_text(cases, "capillary/held_sphere.toml")?;
     // (angle, model, force, centre above the initial flat interface [R], cells per radius)
     let runs: &[(u32, &str, &str, f64, u32)] = if quick {
         &[(90, "b", "csf", 0.43, N_HELD)]
