@@ -49,26 +49,31 @@ impl HeldMeniscus {
         let n = 400;
         let eps = 1e-6;
         let at = |k: usize| eps + (std::f64::consts::PI - 2.0 * eps) * k as f64 / n as f64;
-        let mut bracket = None;
+        // Every sign change, bisected; of the roots the widest contact line (a sphere
+        // whose bottom is above the far field also has a spurious narrow one near its
+        // pole, a meniscus that vanishes as the line shrinks to a point).
+        let mut phi = None::<f64>;
         let mut prev = residual(at(0));
         for k in 1..=n {
             let g = residual(at(k));
             if prev.signum() != g.signum() {
-                bracket = Some((at(k - 1), at(k), prev));
-                break;
+                let (mut a, mut b) = (at(k - 1), at(k));
+                for _ in 0..60 {
+                    let m = 0.5 * (a + b);
+                    if residual(m).signum() == prev.signum() {
+                        a = m;
+                    } else {
+                        b = m;
+                    }
+                }
+                let root = 0.5 * (a + b);
+                if phi.is_none_or(|p| root.sin() > p.sin()) {
+                    phi = Some(root);
+                }
             }
             prev = g;
         }
-        let (mut a, mut b, ga) = bracket?;
-        for _ in 0..60 {
-            let m = 0.5 * (a + b);
-            if residual(m).signum() == ga.signum() {
-                a = m;
-            } else {
-                b = m;
-            }
-        }
-        let phi = 0.5 * (a + b);
+        let phi = phi?;
         let (_, amplitude, profile) = shoot(phi, zs, theta, l, true);
         let psi = theta + phi - std::f64::consts::PI;
         Some(HeldMeniscus {
@@ -148,6 +153,8 @@ mod tests {
     #[test]
     fn reproduces_the_held_sphere_table() {
         let rows = [
+            (90.0, 50.0, 1.512148, -0.492404),
+            (90.0, 60.0, 1.201655, -0.433013),
             (90.0, 70.0, 0.832425, -0.321394),
             (90.0, 80.0, 0.425455, -0.171010),
             (90.0, 110.0, -0.832425, 0.321394),
