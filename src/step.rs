@@ -246,9 +246,13 @@ impl Effects {
             let none = vec![0.0; mesh.n_faces()];
             fs.update_mixture(mesh, flow, &phi, &none);
             if let Some(st) = self.tension.as_mut() {
-                st.update(mesh, fs, flow);
+                let solids = match (self.coupling.as_ref(), self.particles.as_ref()) {
+                    (Some(c), Some(p)) => c.contact_solids(&p.dem),
+                    _ => Vec::new(),
+                };
+                st.update(mesh, fs, flow, &solids);
                 if let (Some(c), Some(p)) = (self.coupling.as_mut(), self.particles.as_ref()) {
-                    c.take_capillary(mesh, flow, &fs.alpha, &p.dem);
+                    c.take_capillary(mesh, flow, &fs.alpha, &p.dem, &st.reaction);
                 }
             }
             // Forced cells cannot find the hydrostatic pressure of the first step by
@@ -439,11 +443,15 @@ pub fn advance(
                     fs.update_mixture(mesh, flow, &phi, &liquid_flux);
                     // [surface tension] The force of the new interface.
                     if let Some(st) = fx.tension.as_mut() {
-                        st.update(mesh, fs, flow);
+                        let solids = match (fx.coupling.as_ref(), fx.particles.as_ref()) {
+                            (Some(c), Some(p)) => c.contact_solids(&p.dem),
+                            _ => Vec::new(),
+                        };
+                        st.update(mesh, fs, flow, &solids);
                         // [coupling] (capillary) The virtual interface inside the
                         // particles: its force the particles' capillary load.
                         if let (Some(c), Some(p)) = (fx.coupling.as_mut(), fx.particles.as_ref()) {
-                            c.take_capillary(mesh, flow, &fs.alpha, &p.dem);
+                            c.take_capillary(mesh, flow, &fs.alpha, &p.dem, &st.reaction);
                         }
                     }
                 }

@@ -12,6 +12,7 @@ use crate::effect::{DtLimit, Effect, Metrics, OutputFields};
 use crate::flow::Flow;
 use crate::interface::curvature::Curvature;
 use crate::interface::free_surface::FreeSurface;
+use crate::interface::heights::Solid;
 use crate::interface::InterfaceError;
 use crate::mesh::Mesh;
 
@@ -70,6 +71,10 @@ pub struct SurfaceTension {
     open_face: Vec<bool>,
     /// The last curvature (local cells; NaN away from the interface) [1/m].
     pub kappa: Vec<f64>,
+    /// Per face: the solids' reaction to the force their contact angles add through the
+    /// curvature's ghosts (the force without them less the force with them; empty
+    /// without solids).
+    pub reaction: Vec<f64>,
     /// A curvature imposed instead of the estimate (verification).
     prescribed: Option<f64>,
     /// The capillary time-step limit on this mesh.
@@ -167,6 +172,7 @@ impl SurfaceTension {
             curvature,
             open_face: flow.bcs.open_faces(mesh),
             kappa: Vec::new(),
+            reaction: Vec::new(),
             prescribed: settings.prescribed_curvature,
             limit,
         }))
@@ -174,22 +180,35 @@ impl SurfaceTension {
 
     /// The curvature of the current $\alpha$ and the face force it gives, handed to the
     /// flow for the coming step.
-    pub fn update(&mut self, mesh: &Mesh, fs: &FreeSurface, flow: &mut Flow) {
-        self.kappa = self.curvature.curvature(mesh, &fs.alpha);
+    /// `solids`: the resolved particles the interface meets at their contact angle.
+    pub fn update(&mut self, mesh: &Mesh, fs: &FreeSurface, flow: &mut Flow, solids: &[Solid]) {
+        self.kappa = self.curvature.curvature(mesh, &fs.alpha, solids);
         if let Some(k) = self.prescribed {
             for v in self.kappa.iter_mut().filter(|v| !v.is_nan()) {
                 *v = k;
             }
         }
-        let force = crate::interface::curvature::face_force(
-            mesh,
-            &flow.geom,
-            &fs.alpha,
-            &self.kappa,
-            self.sigma,
-            &self.open_face,
-        );
-        flow.set_surface_force(force);
+        let force = |kappa: &[f64]| {
+            crate::interface::curvature::face_force(
+                mesh,
+                &flow.geom,
+                &fs.alpha,
+                kappa,
+                self.sigma,
+                &self.open_face,
+            )
+        };
+        let with = force(&self.kappa);
+        self.reaction.clear();
+        if !solids.is_empty() {
+            // The force without the solids' ghosts: the difference is what the contact
+            // angle imposed in the curvature adds to the fluid, whose reaction the
+            // solids take (momentum kept).
+            let plain = force(&self.curvature.curvature(mesh, &fs.alpha, &[]));
+            self.reaction
+                .extend(with.iter().zip(&plain).map(|(w, p)| p - w));
+        }
+        flow.set_surface_force(with);
     }
 }
 

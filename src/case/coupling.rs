@@ -75,6 +75,13 @@ pub struct CapillarySection {
     /// reports `wetting_unconverged_steps`).
     #[serde(default = "default_wetting_iterations")]
     pub max_iterations: u32,
+    /// The contact angle imposed in the curvature too (with `force = "csf"`): the height
+    /// functions' lateral columns across a particle are ghosts at its angle, the force
+    /// they add to the fluid reacts on the particle, and the force in the particle's
+    /// surface cells is its in proportion to the solid there; default false (not
+    /// validated yet).
+    #[serde(default)]
+    pub ghost_heights: bool,
 }
 
 fn default_wetting_tolerance() -> f64 {
@@ -302,6 +309,14 @@ pub(super) fn check(
                     0..0,
                     "coupling.capillary.max_iterations",
                     "must be >= 1".into(),
+                ));
+            }
+            if w.ghost_heights && w.force == CapillaryForce::Ccf {
+                return Err(invalid(
+                    0..0,
+                    "coupling.capillary.ghost_heights",
+                    "needs force = \"csf\" (the ghosts' reaction is a surface-tension force)"
+                        .into(),
                 ));
             }
         }

@@ -254,6 +254,14 @@ impl ResolvedCoupling {
         Some(report)
     }
 
+    /// The particles the interface meets at their contact angle (empty without
+    /// `[coupling.capillary]` or when none touches the interface).
+    pub fn contact_solids(&self, dem: &Dem) -> Vec<crate::interface::heights::Solid> {
+        self.wetting
+            .as_ref()
+            .map_or_else(Vec::new, |w| w.solids(dem))
+    }
+
     /// With `[coupling.capillary]`, after the surface-tension force of the step is set:
     /// the virtual interface's part taken out of the flow and kept as the particles'
     /// capillary load ([`Wetting::take_virtual_force`]). Collective.
@@ -263,9 +271,10 @@ impl ResolvedCoupling {
         flow: &mut Flow,
         alpha: &crate::fields::ScalarField,
         dem: &Dem,
+        reaction: &[f64],
     ) {
         if let Some(w) = self.wetting.as_mut() {
-            w.take_virtual_force(mesh, flow, alpha, &self.vf, dem);
+            w.take_virtual_force(mesh, flow, alpha, &self.vf, dem, reaction);
         }
     }
 

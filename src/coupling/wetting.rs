@@ -76,6 +76,21 @@
 //! paper's Eq. 41 lost its minus sign and leaves $\mathbf n_c$ undefined: here it is
 //! $\hat{\mathbf n}_\alpha$.
 //!
+//! **The angle in the curvature (`ghost_heights`, off by default, not validated).** The
+//! extension alone puts the angle where the particle's forcing holds the fluid: the
+//! cells next to the contact line see the kink of a wrong angle only in the curvature of
+//! the surface cells, so the fluid's interface does not turn to the angle (a sphere held
+//! at 90° meets it some 13° off at 4 cells per radius, its meniscus 20 % weak). With the
+//! option the height functions' lateral columns across a particle are ghosts at its
+//! contact angle ([`crate::interface::heights::Solid`]), as at a wall; the force those
+//! ghosts add to the fluid (the force with them less the force without) is the wall's
+//! push, so the particle takes its reaction (momentum kept: without it the raised liquid
+//! stands on the box's floor, not on the particle); and a face of the particle's surface
+//! cells gives the particle the share $\min(1, 2(1-\epsilon_f))$ of its force (the lower
+//! $\epsilon_f$ of its two cells), Eq. 38's whole force at $\epsilon_f < 0.5$, none at a
+//! pure fluid cell. The capillary load then counts every cell with a force, each to the
+//! particle whose surface is nearest.
+//!
 //! **Time step.** The explicit capillary load pulls a particle back to the interface
 //! like a spring of stiffness up to $2\pi\sigma$ (the flat interface's,
 //! `float_bo0_limits.csv`); with ten steps per period of that spring,
@@ -96,6 +111,7 @@ use super::void_fraction::VoidFraction;
 use crate::case::{CapillaryForce, CapillarySection, Case, WettingModel};
 use crate::fields::ScalarField;
 use crate::flow::Flow;
+use crate::interface::heights::Solid;
 use crate::mesh::{Mesh, Vec3};
 use crate::particles::dem::Dem;
 
@@ -254,6 +270,23 @@ impl Wetting {
             force: Vec::new(),
             dt_limit: None,
         })
+    }
+
+    /// The particles the interface meets at their contact angle, for the curvature's
+    /// height functions ([`crate::interface::heights::Solid`]): every particle, when some
+    /// touched the interface at the last extension; none otherwise.
+    pub fn solids(&self, dem: &Dem) -> Vec<Solid> {
+        if !self.active || !self.settings.ghost_heights {
+            return Vec::new();
+        }
+        let p = &dem.particles;
+        (0..p.x.len())
+            .map(|i| Solid {
+                centre: p.x[i],
+                radius: p.radius[i],
+                cos_theta: self.angle[p.material[i] as usize].0,
+            })
+            .collect()
     }
 
     /// Extends `alpha` into the particles (module doc) and puts back the fluid's liquid
@@ -454,6 +487,7 @@ impl Wetting {
         alpha: &ScalarField,
         vf: &VoidFraction,
         dem: &Dem,
+        reaction: &[f64],
     ) {
         use mpi::collective::SystemOperation;
         use mpi::traits::CommunicatorCollectives;
@@ -472,12 +506,32 @@ impl Wetting {
         };
         let eps = &vf.eps;
         let mut removed = vec![0.0; mesh.n_faces()];
+        // The particle's share of a face's force: all of it at a face of its domain
+        // (Eq. 38); with ghost heights also a share of the surface cells' (the solid
+        // fraction's, doubled: continuous at eps_f = 0.5, none at a pure fluid cell).
+        let ghosts = self.settings.ghost_heights;
         for f in 0..mesh.n_faces() {
-            let inside =
-                eps[mesh.owner[f]] < 0.5 || (f < mesh.n_internal && eps[mesh.neighbour[f]] < 0.5);
-            if inside && st[f] != 0.0 {
-                removed[f] = std::mem::take(&mut st[f]);
+            let low = if f < mesh.n_internal {
+                eps[mesh.owner[f]].min(eps[mesh.neighbour[f]])
+            } else {
+                eps[mesh.owner[f]]
+            };
+            let w = if ghosts {
+                (2.0 * (1.0 - low)).min(1.0)
+            } else if low < 0.5 {
+                1.0
+            } else {
+                0.0
+            };
+            if w > 0.0 && st[f] != 0.0 {
+                removed[f] = w * st[f];
+                st[f] -= removed[f];
             }
+        }
+        // The ghosts' reaction: what the angle imposed in the curvature adds to the
+        // fluid's force outside the particles, the particles take back.
+        for (f, r) in reaction.iter().enumerate() {
+            removed[f] += r;
         }
         let cells = flow.reconstruct(mesh, &removed);
         let p = &dem.particles;
@@ -492,6 +546,20 @@ impl Wetting {
             }
         };
         match self.settings.force {
+            CapillaryForce::Csf if ghosts => {
+                // Every cell with a force (the ghosts' reaction reaches the pure fluid
+                // cells), to the particle whose surface is nearest.
+                for c in 0..mesh.n_owned {
+                    if cells[c] == Vec3::zeros() {
+                        continue;
+                    }
+                    let x = mesh.cell_centre[c];
+                    let gap = |i: usize| (x - p.x[i]).norm() - p.radius[i];
+                    if let Some(i) = (0..np).min_by(|&a, &b| gap(a).total_cmp(&gap(b))) {
+                        add(i, x - p.x[i], cells[c] * mesh.cell_volume[c]);
+                    }
+                }
+            }
             CapillaryForce::Csf => {
                 for &c in vf.touched() {
                     let i = vf.owner_particle[c];

@@ -53,7 +53,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::heights::Heights;
+use super::heights::{Heights, Solid};
 use super::init::cell_tetrahedra;
 use super::level_set::LevelSet;
 use super::plic;
@@ -159,7 +159,10 @@ impl Curvature {
 
     /// Curvature of every local cell (ghosts exchanged) [1/m]; NaN away from the
     /// interface (more than one layer from a cut cell).
-    pub fn curvature(&self, mesh: &Mesh, alpha: &ScalarField) -> Vec<f64> {
+    ///
+    /// `solids`: the solids inside the mesh the interface meets at their contact angle
+    /// (resolved particles; the height functions' embedded ghosts).
+    pub fn curvature(&self, mesh: &Mesh, alpha: &ScalarField, solids: &[Solid]) -> Vec<f64> {
         if let Some(ls) = &self.level_set {
             let all = ls.curvature(mesh, &self.lsq, &alpha.values);
             let kappa = (0..mesh.n_local())
@@ -194,7 +197,10 @@ impl Curvature {
                 let a = alpha.values[c];
                 if a > CUT_EPSILON && a < 1.0 - CUT_EPSILON {
                     if let Some(n) = unit(c) {
-                        *k = self.heights.curvature(c, &n, &columns).unwrap_or(f64::NAN);
+                        *k = self
+                            .heights
+                            .curvature(c, &n, &columns, mesh.cell_centre[c], solids)
+                            .unwrap_or(f64::NAN);
                     }
                 }
             }

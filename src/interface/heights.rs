@@ -36,6 +36,17 @@
 //! liquid's thickness); its dry neighbour past the contact line continues the interface
 //! into the wall with $|\nabla h| = \tan\theta$.
 //!
+//! **Solids inside the mesh.** A resolved particle is no boundary: the columns run through
+//! it (over the liquid fraction the particle's wetting continued inside it).
+//! Where a lateral column of a cell whose interface point lies in the fluid crosses a
+//! particle's sphere ([`Solid`]), its height is a ghost at the particle's contact angle,
+//! as at a wall: the parabola along that axis through the opposite column and the cell's
+//! own whose slope where it meets the sphere makes $\hat{\mathbf n}\cdot\mathbf m = \cos\theta$
+//! with the sphere's normal $\mathbf m$ there ([`embedded_ghost`]); corners next to such a
+//! ghost are bilinear from their sides. The cell next to the contact line then feels the
+//! curvature of a wrong angle in its own pressure, as next to a wall, instead of only the
+//! cells the particle's forcing holds.
+//!
 //! **Pinned contact lines.** A wall that pins the line imposes no angle but the line's
 //! position: where the initial liquid met the wall (the initial level set's zero on the
 //! wall plane, found once along each axis). The ghost beyond the wall of a column parallel
@@ -73,6 +84,8 @@ const DRY_TOLERANCE: f64 = 1e-4;
 pub const PINNED: f64 = f64::INFINITY;
 /// A side height to be continued straight from the opposite side (a pinned line).
 const EXTRAPOLATE: f64 = f64::INFINITY;
+/// Most fixed-point passes of an embedded ghost ([`embedded_ghost`]).
+const PASSES: usize = 20;
 /// Cells on either side of the centre of a column.
 const HALF_COLUMN: usize = 5;
 /// Face layers around the cut cells in which columns are built: the curvature stencil's
@@ -438,7 +451,18 @@ impl Heights {
     /// The height-function curvature of owned cell `c` with interface normal `n` (out of
     /// the liquid), from the output of [`Heights::heights`]; `None` where a needed column
     /// is missing.
-    pub fn curvature(&self, c: usize, n: &Vec3, cols: &Columns) -> Option<f64> {
+    ///
+    /// `solids` are the solids inside the mesh the interface meets at a contact angle
+    /// (resolved particles; `at` is the cell's centre): a lateral column across one is a
+    /// ghost at the angle ([`embedded_ghost`]).
+    pub fn curvature(
+        &self,
+        c: usize,
+        n: &Vec3,
+        cols: &Columns,
+        at: Vec3,
+        solids: &[Solid],
+    ) -> Option<f64> {
         let mut order = [0usize, 1, 2];
         order.sort_by(|&a, &b| n[b].abs().total_cmp(&n[a].abs()));
         for &d in &order[..2] {
@@ -447,13 +471,14 @@ impl Heights {
             }
             // Normal out of the liquid along +e_d: liquid below.
             let combo = if n[d] > 0.0 { 2 * d } else { 2 * d + 1 };
-            if let Some(k) = self.column_curvature(c, d, combo, cols, n) {
+            if let Some(k) = self.column_curvature(c, d, combo, cols, n, at, solids) {
                 return Some(k);
             }
         }
         None
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn column_curvature(
         &self,
         c: usize,
@@ -461,6 +486,8 @@ impl Heights {
         combo: usize,
         cols: &Columns,
         n: &Vec3,
+        at: Vec3,
+        solids: &[Solid],
     ) -> Option<f64> {
         let lateral = &cols.lateral;
         let h0 = cols.h[c * RAYS + combo];
@@ -496,6 +523,7 @@ impl Heights {
         // noise back into the ghost and drive currents: measured Ca 0.2 against 6e-3 on a
         // 3D sessile drop).
         let mut axes = [(0.0, 0.0, 0.0, 0.0); 2];
+        let mut embedded = [[false; 2]; 2];
         for (i, &t) in lat.iter().enumerate() {
             let other = slopes[1 - i];
             let mut sides = [(0.0, 0.0); 2];
@@ -540,7 +568,7 @@ impl Heights {
                     }
                     out.1 = h0 - below * out.0 * s2.sqrt() * cot.signum();
                 }
-                if out.1.is_nan() {
+                if out.1.is_nan() && solids.is_empty() {
                     return None;
                 }
             }
@@ -553,6 +581,43 @@ impl Heights {
                         return None;
                     }
                     sides[j].1 = h0 + (h0 - ha) * sides[j].0 / a;
+                }
+            }
+            // A side across a solid inside the mesh: the ghost at its contact angle (the
+            // cell's own interface point in the fluid).
+            if !solids.is_empty() {
+                let p0 = at + h0 * axis(d);
+                if solids.iter().all(|s| (p0 - s.centre).norm() >= s.radius) {
+                    let mut ghosts = sides;
+                    for j in 0..2 {
+                        let u = sign(2 * t + j) * axis(t);
+                        let beyond = sides[j].1 - h0;
+                        let (a, hm) = sides[1 - j];
+                        for s in solids {
+                            let g = embedded_ghost(
+                                s,
+                                p0,
+                                u,
+                                axis(d),
+                                axis(lat[1 - i]),
+                                sides[j].0,
+                                beyond,
+                                a,
+                                hm - h0,
+                                slopes[i] * sign(2 * t + j),
+                                other,
+                                below,
+                            );
+                            if let Some(g) = g {
+                                ghosts[j].1 = h0 + g;
+                                embedded[i][j] = true;
+                            }
+                        }
+                    }
+                    sides = ghosts;
+                }
+                if sides.iter().any(|s| s.1.is_nan()) {
+                    return None;
                 }
             }
             axes[i] = (sides[0].0, sides[1].0, sides[0].1, sides[1].1);
@@ -575,7 +640,9 @@ impl Heights {
                         lateral[q as usize * RAYS * RAYS + RAYS * r1 + combo] + self.step[c][r2][d]
                     }
                 };
-                if *v == f64::NEG_INFINITY || *v == EXTRAPOLATE {
+                // (Or one beside a side across a solid, or inside the solid.)
+                let solid = embedded[0][i] || embedded[1][j] || (v.is_nan() && !solids.is_empty());
+                if *v == f64::NEG_INFINITY || *v == EXTRAPOLATE || solid {
                     // A dry corner, or one past a wall that pins the line: bilinear from
                     // its two sides.
                     let s1 = if i == 0 { axes[0].2 } else { axes[0].3 };
@@ -594,6 +661,120 @@ impl Heights {
         let num = hxx * (1.0 + hy * hy) + hyy * (1.0 + hx * hx) - 2.0 * hxy * hx * hy;
         Some(sign * num / (1.0 + hx * hx + hy * hy).powf(1.5))
     }
+}
+
+/// A solid inside the mesh that the interface meets at a contact angle (a resolved
+/// particle): a sphere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Solid {
+    /// Centre [m].
+    pub centre: Vec3,
+    /// Radius [m].
+    pub radius: f64,
+    /// $\cos\theta$ of the contact angle, measured in the liquid.
+    pub cos_theta: f64,
+}
+
+/// The ghost height (relative to the cell's, `step` along `u`) of a lateral column across
+/// solid `s`, or `None` if the interface from the cell's point `p0` does not reach the
+/// solid within the step. The interface is the parabola $h(\xi) = \beta\xi + \gamma\xi^2$
+/// along `u` through the other side's height `hm` (at $-a$) whose slope where it meets
+/// the sphere is the contact angle's: with $\mathbf m$ the sphere's outward normal there,
+/// $\hat{\mathbf n}\cdot\mathbf m = \cos\theta$ for the normal out of the liquid
+/// $\hat{\mathbf n} = \pm(-h_\xi, -h_o, 1)/N$ ($h_o$ the slope along the other lateral
+/// axis), the root of the quadratic in $h_\xi$ on the right side, nearest the current
+/// slope. The contact point and the parabola are found together by fixed-point passes
+/// (to 1e-10 of the step, at most `PASSES`) (Afkhami & Bussmann 2008's ghost, with the wall where the particle's surface
+/// cuts the interface). `beyond` is the side column's own height (NaN: none), `slope`
+/// the interface's slope along `u` from its normal.
+#[allow(clippy::too_many_arguments)]
+fn embedded_ghost(
+    s: &Solid,
+    p0: Vec3,
+    u: Vec3,
+    e_d: Vec3,
+    e_o: Vec3,
+    step: f64,
+    beyond: f64,
+    a: f64,
+    hm: f64,
+    slope: f64,
+    other: f64,
+    below: f64,
+) -> Option<f64> {
+    if !hm.is_finite() || (p0 - s.centre).norm() > s.radius + 2.0 * step {
+        return None;
+    }
+    let outside = |xi: f64, beta: f64, gamma: f64| {
+        let p = p0 + xi * u + (beta * xi + gamma * xi * xi) * e_d;
+        (p - s.centre).norm() - s.radius
+    };
+    // The first guess: the straight line to the side's height, else along the normal.
+    let (mut beta, mut gamma) = if beyond.is_finite() {
+        (beyond / step, 0.0)
+    } else {
+        (slope, 0.0)
+    };
+    let c = below * s.cos_theta;
+    let mut last = f64::NAN;
+    for pass in 0..PASSES {
+        if outside(step, beta, gamma) >= 0.0 {
+            if pass == 0 {
+                return None;
+            }
+            break;
+        }
+        let (mut lo, mut hi) = (0.0, step);
+        for _ in 0..50 {
+            let mid = 0.5 * (lo + hi);
+            if outside(mid, beta, gamma) >= 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let xi = 0.5 * (lo + hi);
+        let p = p0 + xi * u + (beta * xi + gamma * xi * xi) * e_d;
+        let m = (p - s.centre) / s.radius;
+        let (mt, b) = (m.dot(&u), m.dot(&e_d) - other * m.dot(&e_o));
+        let q2 = 1.0 + other * other;
+        let (qa, qb, qc) = (mt * mt - c * c, -2.0 * mt * b, b * b - c * c * q2);
+        let now = beta + 2.0 * gamma * xi;
+        let roots: Vec<f64> = if qa.abs() < 1e-12 {
+            if qb.abs() < 1e-12 {
+                return None;
+            }
+            vec![-qc / qb]
+        } else {
+            // (At 90 deg the discriminant is zero: round-off may take it below.)
+            let disc = qb * qb - 4.0 * qa * qc;
+            let disc = if disc < 0.0 && disc > -1e-12 * (qb * qb + (4.0 * qa * qc).abs()) {
+                0.0
+            } else {
+                disc
+            };
+            if disc < 0.0 {
+                return None;
+            }
+            let r = disc.sqrt();
+            vec![(-qb + r) / (2.0 * qa), (-qb - r) / (2.0 * qa)]
+        };
+        let valid = |h: f64| {
+            let lhs = -mt * h + b;
+            c.abs() < 1e-12 || lhs * c > 0.0
+        };
+        let contact = roots
+            .into_iter()
+            .filter(|&h| valid(h))
+            .min_by(|x, y| (x - now).abs().total_cmp(&(y - now).abs()))?;
+        gamma = (hm + contact * a) / (a * a + 2.0 * xi * a);
+        beta = contact - 2.0 * gamma * xi;
+        if (xi - last).abs() < 1e-10 * step {
+            break;
+        }
+        last = xi;
+    }
+    Some(beta * step + gamma * step * step)
 }
 
 /// The pinned lines' positions seen from every owned cell within [`BAND`] cells of a wall
@@ -771,5 +952,137 @@ impl Heights {
         }
         self.recycle(columns);
         mesh.max(best)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The parabola through the other side, the cell and the ghost, and where it meets the
+    /// sphere: (contact point, slope there).
+    #[allow(clippy::too_many_arguments)]
+    fn contact(
+        s: &Solid,
+        p0: Vec3,
+        u: Vec3,
+        e_d: Vec3,
+        a: f64,
+        hm: f64,
+        step: f64,
+        g: f64,
+    ) -> (Vec3, f64) {
+        let (_, curv) = three_point(a, step, hm, 0.0, g);
+        let gamma = 0.5 * curv;
+        let beta = (g - gamma * step * step) / step;
+        let at = |xi: f64| p0 + xi * u + (beta * xi + gamma * xi * xi) * e_d;
+        let (mut lo, mut hi) = (0.0, step);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if (at(mid) - s.centre).norm() >= s.radius {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        (at(lo), beta + 2.0 * gamma * lo)
+    }
+
+    #[test]
+    fn embedded_ghost_meets_the_sphere_at_the_contact_angle() {
+        let s0 = Solid {
+            centre: Vec3::zeros(),
+            radius: 1.0,
+            cos_theta: 0.0,
+        };
+        let (u, e_d, e_o) = (-Vec3::x(), Vec3::z(), Vec3::y());
+        let (step, a, hm, other) = (0.25, 0.25, -0.03, 0.05);
+        for below in [1.0, -1.0] {
+            for theta in [60f64, 90.0, 120.0] {
+                let s = Solid {
+                    cos_theta: theta.to_radians().cos(),
+                    ..s0
+                };
+                let p0 = Vec3::new(1.15, 0.0, -0.2);
+                let g = embedded_ghost(
+                    &s,
+                    p0,
+                    u,
+                    e_d,
+                    e_o,
+                    step,
+                    f64::NAN,
+                    a,
+                    hm,
+                    0.1,
+                    other,
+                    below,
+                )
+                .unwrap_or_else(|| panic!("theta {theta} below {below}: no ghost"));
+                let (p, slope) = contact(&s, p0, u, e_d, a, hm, step, g);
+                let m = (p - s.centre) / s.radius;
+                let n = (below * (e_d - slope * u - other * e_o)).normalize();
+                assert!(
+                    (n.dot(&m) - s.cos_theta).abs() < 1e-8,
+                    "theta {theta}, below {below}: n.m {} against cos theta {}",
+                    n.dot(&m),
+                    s.cos_theta
+                );
+            }
+        }
+        // Short of the sphere: no ghost.
+        let far = Vec3::new(1.6, 0.0, -0.2);
+        assert!(embedded_ghost(
+            &s0,
+            far,
+            u,
+            e_d,
+            e_o,
+            step,
+            f64::NAN,
+            a,
+            hm,
+            0.0,
+            other,
+            1.0
+        )
+        .is_none());
+    }
+
+    #[test]
+    fn embedded_ghost_of_a_flat_wall_is_afkhami_bussmanns_slope() {
+        // A sphere so large it is the plane x = 0.1 near the cell: the slope towards the
+        // wall where the interface meets it is cot(theta) sqrt(1 + h_o^2) (liquid below).
+        let big = 1e7;
+        for theta in [30f64, 60.0, 120.0] {
+            let s = Solid {
+                centre: Vec3::new(0.1 + big, 0.0, 0.0),
+                radius: big,
+                cos_theta: theta.to_radians().cos(),
+            };
+            let (u, e_d, e_o) = (Vec3::x(), Vec3::z(), Vec3::y());
+            let (step, a, hm, other) = (0.25, 0.25, 0.02, 0.1);
+            let g = embedded_ghost(
+                &s,
+                Vec3::zeros(),
+                u,
+                e_d,
+                e_o,
+                step,
+                f64::NAN,
+                a,
+                hm,
+                0.0,
+                other,
+                1.0,
+            )
+            .unwrap();
+            let (_, slope) = contact(&s, Vec3::zeros(), u, e_d, a, hm, step, g);
+            let want = (1.0 + other * other).sqrt() / theta.to_radians().tan();
+            assert!(
+                (slope - want).abs() < 1e-6,
+                "theta {theta}: slope {slope} against {want}"
+            );
+        }
     }
 }
