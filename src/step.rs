@@ -57,6 +57,18 @@ use crate::timers::Timers;
 
 pub use crate::case::TimeLimits;
 
+/// The particles the interface meets at their contact angle, for the curvature (none
+/// without capillary coupling).
+fn contact_solids(
+    coupling: Option<&ResolvedCoupling>,
+    particles: Option<&Particles>,
+) -> Vec<crate::interface::heights::Solid> {
+    match (coupling, particles) {
+        (Some(c), Some(p)) => c.contact_solids(&p.dem),
+        _ => Vec::new(),
+    }
+}
+
 /// The step limits of a run (`[time]`, or the DEM's own step without a flow).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TimeControl {
@@ -246,10 +258,7 @@ impl Effects {
             let none = vec![0.0; mesh.n_faces()];
             fs.update_mixture(mesh, flow, &phi, &none);
             if let Some(st) = self.tension.as_mut() {
-                let solids = match (self.coupling.as_ref(), self.particles.as_ref()) {
-                    (Some(c), Some(p)) => c.contact_solids(&p.dem),
-                    _ => Vec::new(),
-                };
+                let solids = contact_solids(self.coupling.as_ref(), self.particles.as_ref());
                 st.update(mesh, fs, flow, &solids);
                 if let (Some(c), Some(p)) = (self.coupling.as_mut(), self.particles.as_ref()) {
                     c.take_capillary(mesh, flow, &fs.alpha, &p.dem, &st.reaction);
@@ -443,10 +452,7 @@ pub fn advance(
                     fs.update_mixture(mesh, flow, &phi, &liquid_flux);
                     // [surface tension] The force of the new interface.
                     if let Some(st) = fx.tension.as_mut() {
-                        let solids = match (fx.coupling.as_ref(), fx.particles.as_ref()) {
-                            (Some(c), Some(p)) => c.contact_solids(&p.dem),
-                            _ => Vec::new(),
-                        };
+                        let solids = contact_solids(fx.coupling.as_ref(), fx.particles.as_ref());
                         st.update(mesh, fs, flow, &solids);
                         // [coupling] (capillary) The virtual interface inside the
                         // particles: its force the particles' capillary load.

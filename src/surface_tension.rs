@@ -179,8 +179,7 @@ impl SurfaceTension {
     }
 
     /// The curvature of the current $\alpha$ and the face force it gives, handed to the
-    /// flow for the coming step.
-    /// `solids`: the resolved particles the interface meets at their contact angle.
+    /// flow for the coming step; `solids`: the resolved particles the interface meets at their contact angle.
     pub fn update(&mut self, mesh: &Mesh, fs: &FreeSurface, flow: &mut Flow, solids: &[Solid]) {
         self.kappa = self.curvature.curvature(mesh, &fs.alpha, solids);
         if let Some(k) = self.prescribed {
