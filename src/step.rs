@@ -62,7 +62,7 @@ pub use crate::case::TimeLimits;
 fn contact_solids(
     coupling: Option<&ResolvedCoupling>,
     particles: Option<&Particles>,
-) -> Vec<crate::interface::heights::Solid> {
+) -> Vec<crate::interface::embedded::Solid> {
     match (coupling, particles) {
         (Some(c), Some(p)) => c.contact_solids(&p.dem),
         _ => Vec::new(),

@@ -11,8 +11,8 @@ use crate::case::{Case, ContactAngle};
 use crate::effect::{DtLimit, Effect, Metrics, OutputFields};
 use crate::flow::Flow;
 use crate::interface::curvature::Curvature;
+use crate::interface::embedded::Solid;
 use crate::interface::free_surface::FreeSurface;
-use crate::interface::heights::Solid;
 use crate::interface::InterfaceError;
 use crate::mesh::Mesh;
 

@@ -256,7 +256,7 @@ impl ResolvedCoupling {
 
     /// The particles the interface meets at their contact angle (empty without
     /// `[coupling.capillary]` or when none touches the interface).
-    pub fn contact_solids(&self, dem: &Dem) -> Vec<crate::interface::heights::Solid> {
+    pub fn contact_solids(&self, dem: &Dem) -> Vec<crate::interface::embedded::Solid> {
         self.wetting
             .as_ref()
             .map_or_else(Vec::new, |w| w.solids(dem))

@@ -82,7 +82,7 @@
 //! the surface cells, so the fluid's interface does not turn to the angle (a sphere held
 //! at 90° meets it some 13° off at 4 cells per radius, its meniscus 20 % weak). With the
 //! option the height functions' lateral columns across a particle are ghosts at its
-//! contact angle ([`crate::interface::heights::Solid`]), as at a wall; the force those
+//! contact angle ([`crate::interface::embedded::Solid`]), as at a wall; the force those
 //! ghosts add to the fluid (the force with them less the force without) is the wall's
 //! push, so the particle takes its reaction (momentum kept: without it the raised liquid
 //! stands on the box's floor, not on the particle); and a face of the particle's surface
@@ -111,7 +111,7 @@ use super::void_fraction::VoidFraction;
 use crate::case::{CapillaryForce, CapillarySection, Case, WettingModel};
 use crate::fields::ScalarField;
 use crate::flow::Flow;
-use crate::interface::heights::Solid;
+use crate::interface::embedded::Solid;
 use crate::mesh::{Mesh, Vec3};
 use crate::particles::dem::Dem;
 
@@ -273,7 +273,7 @@ impl Wetting {
     }
 
     /// The particles the interface meets at their contact angle, for the curvature's
-    /// height functions ([`crate::interface::heights::Solid`]): every particle, when some
+    /// height functions ([`crate::interface::embedded::Solid`]): every particle, when some
     /// touched the interface at the last extension; none otherwise.
     pub fn solids(&self, dem: &Dem) -> Vec<Solid> {
         if !self.active || !self.settings.ghost_heights {

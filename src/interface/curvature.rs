@@ -53,7 +53,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::heights::{Heights, Solid};
+use super::embedded::Solid;
+use super::heights::Heights;
 use super::init::cell_tetrahedra;
 use super::level_set::LevelSet;
 use super::plic;

@@ -42,7 +42,7 @@
 //! particle's sphere ([`Solid`]), its height is a ghost at the particle's contact angle,
 //! as at a wall: the parabola along that axis through the opposite column and the cell's
 //! own whose slope where it meets the sphere makes $\hat{\mathbf n}\cdot\mathbf m = \cos\theta$
-//! with the sphere's normal $\mathbf m$ there ([`embedded_ghost`]); corners next to such a
+//! with the sphere's normal $\mathbf m$ there ([`super::embedded`]); corners next to such a
 //! ghost are bilinear from their sides. The cell next to the contact line then feels the
 //! curvature of a wrong angle in its own pressure, as next to a wall, instead of only the
 //! cells the particle's forcing holds.
@@ -62,6 +62,7 @@
 
 use std::cell::RefCell;
 
+use super::embedded::{embedded_ghost, Solid};
 use crate::expr::Expr;
 use crate::mesh::{Mesh, Vec3};
 
@@ -84,8 +85,6 @@ const DRY_TOLERANCE: f64 = 1e-4;
 pub const PINNED: f64 = f64::INFINITY;
 /// A side height to be continued straight from the opposite side (a pinned line).
 const EXTRAPOLATE: f64 = f64::INFINITY;
-/// Most fixed-point passes of an embedded ghost ([`embedded_ghost`]).
-const PASSES: usize = 20;
 /// Cells on either side of the centre of a column.
 const HALF_COLUMN: usize = 5;
 /// Face layers around the cut cells in which columns are built: the curvature stencil's
@@ -454,7 +453,7 @@ impl Heights {
     ///
     /// `solids` are the solids inside the mesh the interface meets at a contact angle
     /// (resolved particles; `at` is the cell's centre): a lateral column across one is a
-    /// ghost at the angle ([`embedded_ghost`]).
+    /// ghost at the angle ([`super::embedded`]).
     pub fn curvature(
         &self,
         c: usize,
@@ -663,120 +662,6 @@ impl Heights {
     }
 }
 
-/// A solid inside the mesh that the interface meets at a contact angle (a resolved
-/// particle): a sphere.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Solid {
-    /// Centre [m].
-    pub centre: Vec3,
-    /// Radius [m].
-    pub radius: f64,
-    /// $\cos\theta$ of the contact angle, measured in the liquid.
-    pub cos_theta: f64,
-}
-
-/// The ghost height (relative to the cell's, `step` along `u`) of a lateral column across
-/// solid `s`, or `None` if the interface from the cell's point `p0` does not reach the
-/// solid within the step. The interface is the parabola $h(\xi) = \beta\xi + \gamma\xi^2$
-/// along `u` through the other side's height `hm` (at $-a$) whose slope where it meets
-/// the sphere is the contact angle's: with $\mathbf m$ the sphere's outward normal there,
-/// $\hat{\mathbf n}\cdot\mathbf m = \cos\theta$ for the normal out of the liquid
-/// $\hat{\mathbf n} = \pm(-h_\xi, -h_o, 1)/N$ ($h_o$ the slope along the other lateral
-/// axis), the root of the quadratic in $h_\xi$ on the right side, nearest the current
-/// slope. The contact point and the parabola are found together by fixed-point passes
-/// (to 1e-10 of the step, at most `PASSES`) (Afkhami & Bussmann 2008's ghost, with the wall where the particle's surface
-/// cuts the interface). `beyond` is the side column's own height (NaN: none), `slope`
-/// the interface's slope along `u` from its normal.
-#[allow(clippy::too_many_arguments)]
-fn embedded_ghost(
-    s: &Solid,
-    p0: Vec3,
-    u: Vec3,
-    e_d: Vec3,
-    e_o: Vec3,
-    step: f64,
-    beyond: f64,
-    a: f64,
-    hm: f64,
-    slope: f64,
-    other: f64,
-    below: f64,
-) -> Option<f64> {
-    if !hm.is_finite() || (p0 - s.centre).norm() > s.radius + 2.0 * step {
-        return None;
-    }
-    let outside = |xi: f64, beta: f64, gamma: f64| {
-        let p = p0 + xi * u + (beta * xi + gamma * xi * xi) * e_d;
-        (p - s.centre).norm() - s.radius
-    };
-    // The first guess: the straight line to the side's height, else along the normal.
-    let (mut beta, mut gamma) = if beyond.is_finite() {
-        (beyond / step, 0.0)
-    } else {
-        (slope, 0.0)
-    };
-    let c = below * s.cos_theta;
-    let mut last = f64::NAN;
-    for pass in 0..PASSES {
-        if outside(step, beta, gamma) >= 0.0 {
-            if pass == 0 {
-                return None;
-            }
-            break;
-        }
-        let (mut lo, mut hi) = (0.0, step);
-        for _ in 0..50 {
-            let mid = 0.5 * (lo + hi);
-            if outside(mid, beta, gamma) >= 0.0 {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        let xi = 0.5 * (lo + hi);
-        let p = p0 + xi * u + (beta * xi + gamma * xi * xi) * e_d;
-        let m = (p - s.centre) / s.radius;
-        let (mt, b) = (m.dot(&u), m.dot(&e_d) - other * m.dot(&e_o));
-        let q2 = 1.0 + other * other;
-        let (qa, qb, qc) = (mt * mt - c * c, -2.0 * mt * b, b * b - c * c * q2);
-        let now = beta + 2.0 * gamma * xi;
-        let roots: Vec<f64> = if qa.abs() < 1e-12 {
-            if qb.abs() < 1e-12 {
-                return None;
-            }
-            vec![-qc / qb]
-        } else {
-            // (At 90 deg the discriminant is zero: round-off may take it below.)
-            let disc = qb * qb - 4.0 * qa * qc;
-            let disc = if disc < 0.0 && disc > -1e-12 * (qb * qb + (4.0 * qa * qc).abs()) {
-                0.0
-            } else {
-                disc
-            };
-            if disc < 0.0 {
-                return None;
-            }
-            let r = disc.sqrt();
-            vec![(-qb + r) / (2.0 * qa), (-qb - r) / (2.0 * qa)]
-        };
-        let valid = |h: f64| {
-            let lhs = -mt * h + b;
-            c.abs() < 1e-12 || lhs * c > 0.0
-        };
-        let contact = roots
-            .into_iter()
-            .filter(|&h| valid(h))
-            .min_by(|x, y| (x - now).abs().total_cmp(&(y - now).abs()))?;
-        gamma = (hm + contact * a) / (a * a + 2.0 * xi * a);
-        beta = contact - 2.0 * gamma * xi;
-        if (xi - last).abs() < 1e-10 * step {
-            break;
-        }
-        last = xi;
-    }
-    Some(beta * step + gamma * step * step)
-}
-
 /// The pinned lines' positions seen from every owned cell within [`BAND`] cells of a wall
 /// whose patch pins the line (collective): each such patch a plane normal to an axis
 /// (else an error naming it), the line where the level set `initial` changes sign on it,
@@ -889,7 +774,7 @@ fn sign_change(f: &dyn Fn(f64) -> f64, step: f64) -> f64 {
 
 /// First and second derivatives at the middle of three heights `hm`, `h0`, `hp` at
 /// distances `a` before and `b` after it (centred differences when `a = b`).
-fn three_point(a: f64, b: f64, hm: f64, h0: f64, hp: f64) -> (f64, f64) {
+pub(super) fn three_point(a: f64, b: f64, hm: f64, h0: f64, hp: f64) -> (f64, f64) {
     let (up, down) = (hp - h0, h0 - hm);
     let den = a * b * (a + b);
     (
@@ -952,137 +837,5 @@ impl Heights {
         }
         self.recycle(columns);
         mesh.max(best)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The parabola through the other side, the cell and the ghost, and where it meets the
-    /// sphere: (contact point, slope there).
-    #[allow(clippy::too_many_arguments)]
-    fn contact(
-        s: &Solid,
-        p0: Vec3,
-        u: Vec3,
-        e_d: Vec3,
-        a: f64,
-        hm: f64,
-        step: f64,
-        g: f64,
-    ) -> (Vec3, f64) {
-        let (_, curv) = three_point(a, step, hm, 0.0, g);
-        let gamma = 0.5 * curv;
-        let beta = (g - gamma * step * step) / step;
-        let at = |xi: f64| p0 + xi * u + (beta * xi + gamma * xi * xi) * e_d;
-        let (mut lo, mut hi) = (0.0, step);
-        for _ in 0..60 {
-            let mid = 0.5 * (lo + hi);
-            if (at(mid) - s.centre).norm() >= s.radius {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        (at(lo), beta + 2.0 * gamma * lo)
-    }
-
-    #[test]
-    fn embedded_ghost_meets_the_sphere_at_the_contact_angle() {
-        let s0 = Solid {
-            centre: Vec3::zeros(),
-            radius: 1.0,
-            cos_theta: 0.0,
-        };
-        let (u, e_d, e_o) = (-Vec3::x(), Vec3::z(), Vec3::y());
-        let (step, a, hm, other) = (0.25, 0.25, -0.03, 0.05);
-        for below in [1.0, -1.0] {
-            for theta in [60f64, 90.0, 120.0] {
-                let s = Solid {
-                    cos_theta: theta.to_radians().cos(),
-                    ..s0
-                };
-                let p0 = Vec3::new(1.15, 0.0, -0.2);
-                let g = embedded_ghost(
-                    &s,
-                    p0,
-                    u,
-                    e_d,
-                    e_o,
-                    step,
-                    f64::NAN,
-                    a,
-                    hm,
-                    0.1,
-                    other,
-                    below,
-                )
-                .unwrap_or_else(|| panic!("theta {theta} below {below}: no ghost"));
-                let (p, slope) = contact(&s, p0, u, e_d, a, hm, step, g);
-                let m = (p - s.centre) / s.radius;
-                let n = (below * (e_d - slope * u - other * e_o)).normalize();
-                assert!(
-                    (n.dot(&m) - s.cos_theta).abs() < 1e-8,
-                    "theta {theta}, below {below}: n.m {} against cos theta {}",
-                    n.dot(&m),
-                    s.cos_theta
-                );
-            }
-        }
-        // Short of the sphere: no ghost.
-        let far = Vec3::new(1.6, 0.0, -0.2);
-        assert!(embedded_ghost(
-            &s0,
-            far,
-            u,
-            e_d,
-            e_o,
-            step,
-            f64::NAN,
-            a,
-            hm,
-            0.0,
-            other,
-            1.0
-        )
-        .is_none());
-    }
-
-    #[test]
-    fn embedded_ghost_of_a_flat_wall_is_afkhami_bussmanns_slope() {
-        // A sphere so large it is the plane x = 0.1 near the cell: the slope towards the
-        // wall where the interface meets it is cot(theta) sqrt(1 + h_o^2) (liquid below).
-        let big = 1e7;
-        for theta in [30f64, 60.0, 120.0] {
-            let s = Solid {
-                centre: Vec3::new(0.1 + big, 0.0, 0.0),
-                radius: big,
-                cos_theta: theta.to_radians().cos(),
-            };
-            let (u, e_d, e_o) = (Vec3::x(), Vec3::z(), Vec3::y());
-            let (step, a, hm, other) = (0.25, 0.25, 0.02, 0.1);
-            let g = embedded_ghost(
-                &s,
-                Vec3::zeros(),
-                u,
-                e_d,
-                e_o,
-                step,
-                f64::NAN,
-                a,
-                hm,
-                0.0,
-                other,
-                1.0,
-            )
-            .unwrap();
-            let (_, slope) = contact(&s, Vec3::zeros(), u, e_d, a, hm, step, g);
-            let want = (1.0 + other * other).sqrt() / theta.to_radians().tan();
-            assert!(
-                (slope - want).abs() < 1e-6,
-                "theta {theta}: slope {slope} against {want}"
-            );
-        }
     }
 }

@@ -27,6 +27,7 @@
 //! A case without `[free_surface]` builds none of this.
 
 pub mod curvature;
+pub mod embedded;
 pub mod free_surface;
 pub mod heights;
 pub mod init;
