@@ -93,9 +93,10 @@ pub enum Command {
         /// `--param h=0.0004` (drag at 5 cells per diameter).
         #[arg(long = "param", value_name = "KEY=VALUE", value_parser = parse_param)]
         params: Vec<(String, f64)>,
-        /// drag, ten-cate, dkt: run only these of its runs (comma-separated; drag: case1
-        /// .. case7, case4-wide, case5-wide; ten-cate: e1, e1-lubrication, e2, e3, e4;
-        /// dkt: rho1500, rho1140); the rows of the others are left out.
+        /// drag, ten-cate, dkt, capillary: run only these of its runs (comma-separated;
+        /// drag: case1 .. case7, case4-wide, case5-wide; ten-cate: e1, e1-lubrication,
+        /// e2, e3, e4; dkt: rho1500, rho1140; capillary: plate, free, held, floating,
+        /// pair); the rows of the others are left out.
         #[arg(long, value_delimiter = ',')]
         only: Vec<String>,
         /// drag, ten-cate, dkt: run each case's octree-refined variant

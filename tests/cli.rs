@@ -455,7 +455,7 @@ fn validate_param_only_for_the_coupling_sets() {
     }
 }
 
-/// Goal: `validate drag/ten-cate --only` names an unknown run and the runs it knows; `--only` on
+/// Goal: `validate drag/ten-cate/dkt/capillary --only` names an unknown run and the runs it knows; `--only` on
 /// another validation is refused; both exit 2 and write nothing.
 #[test]
 fn validate_only_picks_known_runs() {
@@ -464,10 +464,11 @@ fn validate_only_picks_known_runs() {
         ("drag", "case5,case9", "unknown run `case9`"),
         ("ten-cate", "e1,case5", "unknown run `case5`"),
         ("dkt", "case1", "unknown run `case1`"),
+        ("capillary", "held,fibre", "unknown run `fibre`"),
         (
             "restitution",
             "case1",
-            "--only applies to drag, ten-cate and dkt",
+            "--only applies to drag, ten-cate, dkt and capillary",
         ),
     ] {
         let o = d.join(name);
@@ -479,6 +480,7 @@ fn validate_only_picks_known_runs() {
     assert!(stderr(&meniscus(&["validate", "drag", "--only", "x"])).contains("case5-wide"));
     assert!(stderr(&meniscus(&["validate", "ten-cate", "--only", "x"])).contains("e1-lubrication"));
     assert!(stderr(&meniscus(&["validate", "dkt", "--only", "x"])).contains("rho1140"));
+    assert!(stderr(&meniscus(&["validate", "capillary", "--only", "x"])).contains("floating"));
 }
 
 /// `--refined` runs each case's `<case>_refined.toml`: a set without them is refused

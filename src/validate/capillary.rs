@@ -11,7 +11,8 @@
 //! the sphere floating with gravity
 //! (`floating_spheres`) and two floating spheres' attraction (`attracting_pair`,
 //! plotted in `capillary_pair.png`). `--reuse` reads back the runs already finished in
-//! the output folder.
+//! the output folder; `--only plate,free,held,floating,pair` runs those parts alone (the
+//! whole takes about 2.5 h on two cores).
 
 use std::path::Path;
 
@@ -35,27 +36,119 @@ fn case_text(cases: &Path, name: &str) -> Result<(std::path::PathBuf, String), S
     Ok((path, text))
 }
 
-/// The validation (rank 0 writes `validation.json` and the plot into `out`).
+/// The parts of the validation, as `--only` names them.
+pub const CAPILLARY_RUNS: [&str; 5] = ["plate", "free", "held", "floating", "pair"];
+
+/// The validation (rank 0 writes `validation.json` and the plot into `out`); with
+/// `opts.only`, the named parts of [`CAPILLARY_RUNS`] alone.
 pub fn run_validation(
     out: &Path,
     cases: &Path,
-    quick: bool,
-    reuse: bool,
+    opts: &super::Options,
     comm: &SimpleCommunicator,
 ) -> Result<Validation, String> {
+    if let Some(bad) = opts
+        .only
+        .iter()
+        .find(|o| !CAPILLARY_RUNS.contains(&o.as_str()))
+    {
+        return Err(format!(
+            "validate capillary --only: unknown run `{bad}` (known: {})",
+            CAPILLARY_RUNS.join(", ")
+        ));
+    }
+    let wanted = |part: &str| opts.only.is_empty() || opts.only.iter().any(|o| o == part);
+    let (quick, reuse) = (opts.quick, opts.reuse);
     let run_case = |case: &Case, n: u32, out: &Path, tag: &str| {
         super::run_case_reusing(case, n, None, out, tag, comm, reuse)
     };
     let (t0, rank, reference) = super::begin(out, cases, comm)?;
     let mut rows = Vec::new();
+    let series = if wanted("plate") {
+        plate(out, cases, &reference, quick, &run_case, &mut rows, comm)?
+    } else {
+        Vec::new()
+    };
+    if wanted("free") {
+        free_spheres(out, cases, &reference, quick, &run_case, &mut rows)?;
+    }
+    if wanted("held") {
+        held_spheres(out, cases, &reference, quick, &run_case, &mut rows)?;
+    }
+    if wanted("floating") {
+        floating_spheres(out, cases, &reference, quick, &run_case, &mut rows)?;
+    }
+    let pair = if wanted("pair") {
+        attracting_pair(out, cases, quick, &run_case, &mut rows)?
+    } else {
+        Vec::new()
+    };
+    let plot = if rank == 0 && !series.is_empty() {
+        let path = out.join("capillary.png");
+        crate::io::plot::plot_lines(
+            &path,
+            "meniscus at a plate: the rise of the plate's cell layer against time",
+            "t",
+            "rise [l_c]",
+            &series,
+        )?;
+        Some(path)
+    } else {
+        None
+    };
+    if rank == 0 && !pair.is_empty() {
+        crate::io::plot::plot_xy(
+            &out.join("capillary_pair.png"),
+            "two floating spheres (B = 0.5, density 2, 90 deg): lateral force on each",
+            "centre distance d [R]",
+            "force towards the other [2 pi sigma R]",
+            &pair,
+            false,
+            false,
+            None,
+        )?;
+    }
+    let description = "the meniscus of a pool at a vertical plate (2D slab, l_c = 1, density \
+                       ratio 100) against the exact plate solution of \
+                       meniscus_plate_fibre.csv at 30, 60 and 120 deg; a free sphere at a \
+                       flat interface at vanishing Bond number against its equilibrium \
+                       height -R cos(theta) (float_bo0_limits.csv) with Models A and B and \
+                       the contact-line force; a sphere held across the interface (Bond \
+                       0.1, 60 and 90 deg) against the capillary and pressure forces of \
+                       float_fixed_sphere_force.csv; a sphere floating with gravity (Bond 0.5, \
+                       density ratios 0.5-2) against float_sphere_equilibrium.csv, one too \
+                       heavy to float; two floating spheres' attraction against their distance"
+        .to_string();
+    finish(
+        "capillary",
+        t0,
+        (description, rows, plot) as Outcome,
+        (rank == 0).then_some(out),
+    )
+}
 
+/// The plate series for `capillary.png`: label, (t, rise) points, drawn as a line.
+type Series = Vec<(String, Vec<(f64, f64)>, bool)>;
+
+/// The meniscus at a vertical plate (`cases/capillary/plate.toml`): the exact solution
+/// as implemented against the table, then the runs' rise against it; their histories
+/// and the exact values for `capillary.png`.
+fn plate(
+    out: &Path,
+    cases: &Path,
+    reference: &Path,
+    quick: bool,
+    run_case: &RunCase,
+    rows: &mut Vec<Row>,
+    comm: &SimpleCommunicator,
+) -> Result<Series, String> {
     // The exact solution as implemented against the table.
     let mut worst = 0.0_f64;
     for kind in ["plate_height", "plate_profile"] {
         let cols = ["theta_deg", "x_over_Lc", "h_or_z_over_Lc"];
         let t = if kind == "plate_height" {
             table(
-                &reference,
+                reference,
                 "meniscus_plate_fibre.csv",
                 Some(kind),
                 &[cols[0], cols[2]],
@@ -64,7 +157,7 @@ pub fn run_validation(
             .map(|r| vec![r[0], 0.0, r[1]])
             .collect::<Vec<_>>()
         } else {
-            table(&reference, "meniscus_plate_fibre.csv", Some(kind), &cols)?
+            table(reference, "meniscus_plate_fibre.csv", Some(kind), &cols)?
         };
         for r in t {
             let z = plate_profile(r[0].to_radians(), r[1]);
@@ -136,50 +229,7 @@ pub fn run_validation(
             false,
         ));
     }
-    free_spheres(out, cases, &reference, quick, &run_case, &mut rows)?;
-    held_spheres(out, cases, &reference, quick, &run_case, &mut rows)?;
-    floating_spheres(out, cases, &reference, quick, &run_case, &mut rows)?;
-    let pair = attracting_pair(out, cases, quick, &run_case, &mut rows)?;
-    let plot = if rank == 0 {
-        let path = out.join("capillary.png");
-        crate::io::plot::plot_lines(
-            &path,
-            "meniscus at a plate: the rise of the plate's cell layer against time",
-            "t",
-            "rise [l_c]",
-            &series,
-        )?;
-        crate::io::plot::plot_xy(
-            &out.join("capillary_pair.png"),
-            "two floating spheres (B = 0.5, density 2, 90 deg): lateral force on each",
-            "centre distance d [R]",
-            "force towards the other [2 pi sigma R]",
-            &pair,
-            false,
-            false,
-            None,
-        )?;
-        Some(path)
-    } else {
-        None
-    };
-    let description = "the meniscus of a pool at a vertical plate (2D slab, l_c = 1, density \
-                       ratio 100) against the exact plate solution of \
-                       meniscus_plate_fibre.csv at 30, 60 and 120 deg; a free sphere at a \
-                       flat interface at vanishing Bond number against its equilibrium \
-                       height -R cos(theta) (float_bo0_limits.csv) with Models A and B and \
-                       the contact-line force; a sphere held across the interface (Bond \
-                       0.1, 60 and 90 deg) against the capillary and pressure forces of \
-                       float_fixed_sphere_force.csv; a sphere floating with gravity (Bond 0.5, \
-                       density ratios 0.5-2) against float_sphere_equilibrium.csv, one too \
-                       heavy to float; two floating spheres' attraction against their distance"
-        .to_string();
-    finish(
-        "capillary",
-        t0,
-        (description, rows, plot) as Outcome,
-        (rank == 0).then_some(out),
-    )
+    Ok(series)
 }
 
 /// The free sphere at vanishing Bond number (`cases/capillary/free_sphere.toml`): its

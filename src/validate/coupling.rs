@@ -107,7 +107,7 @@ pub fn run(
     if !opts.only.is_empty() {
         let Some(known) = known else {
             return Err(format!(
-                "validate {name}: --only applies to drag, ten-cate and dkt"
+                "validate {name}: --only applies to drag, ten-cate, dkt and capillary"
             ));
         };
         if let Some(bad) = opts.only.iter().find(|o| !known.contains(&o.as_str())) {

@@ -53,9 +53,9 @@ pub fn run(
         }
         return Ok(());
     }
-    if !opts.only.is_empty() {
+    if !opts.only.is_empty() && name != "capillary" {
         return Err(SimError::Input(format!(
-            "validate {name}: --only applies to drag, ten-cate and dkt"
+            "validate {name}: --only applies to drag, ten-cate, dkt and capillary"
         )));
     }
     if name == "evaporation" || name == "capillary" {
@@ -67,7 +67,7 @@ pub fn run(
         let v = if name == "evaporation" {
             evaporation::run_validation(&dir, cases, opts.quick, comm)
         } else {
-            capillary::run_validation(&dir, cases, opts.quick, opts.reuse, comm)
+            capillary::run_validation(&dir, cases, opts, comm)
         }
         .map_err(SimError::Input)?;
         if rank == 0 {
