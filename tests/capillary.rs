@@ -160,6 +160,23 @@ fn a_wetted_sphere_is_pulled_in_and_an_unwetted_one_pushed_out() {
     }
 }
 
+/// Goal: with the contact-line force (CCF, Eqs. 40–41) in place of the virtual
+/// interface's, a free sphere at vanishing Bond number released 0.2 R above its
+/// equilibrium comes to rest at -R cos(theta) within the table's 0.05 R at 60 degrees
+/// and 4 cells per radius (measured 0.0004 R; with the discrete interface normal as
+/// Eq. 41's n_c instead of Eq. 21's n_e, 0.042 R at 6 cells per radius).
+#[test]
+fn the_contact_line_force_floats_a_free_sphere_at_its_angle() {
+    let d = tmpdir("capillary_ccf");
+    let case = edited(FREE_SPHERE, &d, "ccf.toml", |t| {
+        t.replace("model = \"b\"", "model = \"b\"\nforce = \"ccf\"")
+    });
+    let s = run_case(&case, "N=4", 1, &d.join("o"));
+    let err = metric(&s, "contact_angle_height_error");
+    assert!(err <= 0.05, "CCF: {err} R from -R cos(theta)");
+    assert!(metric(&s, "wetting_volume_error") <= 1e-12);
+}
+
 /// Goal: `[coupling.capillary]` and the materials' contact angles without what they need,
 /// or out of range, are refused naming the key.
 #[test]

@@ -69,12 +69,18 @@
 //! paper's Eq. 38 filters it). With `force = "ccf"` the contact-line force of Washino et
 //! al. 2013 (Eqs. 40–41) in its place:
 //! $\mathbf F_{ccf} = -\sigma\,\mathbf t_c\,(\nabla\alpha\cdot\mathbf t_s)(\nabla\epsilon_s\cdot\mathbf n_s)$
-//! per unit volume with $\mathbf t_c = (\mathbf n_s - (\hat{\mathbf n}_\alpha\cdot\mathbf n_s)\hat{\mathbf n}_\alpha)/|\cdot|$:
+//! per unit volume with $\mathbf t_c = (\mathbf n_s - (\mathbf n_c\cdot\mathbf n_s)\mathbf n_c)/|\cdot|$:
 //! $\mathbf t_c$ lies in the interface and points into the solid, so the pull on the solid
 //! is $-\sigma\mathbf t_c$ per unit length of contact line (a wetted Wilhelmy plate is pulled
 //! down by $\sigma\cos\theta$); the product of the two gradients is the line delta. The
-//! paper's Eq. 41 lost its minus sign and leaves $\mathbf n_c$ undefined: here it is
-//! $\hat{\mathbf n}_\alpha$.
+//! paper's Eq. 41 lost its minus sign and leaves $\mathbf n_c$ undefined: here it is the
+//! interface's normal at the contact angle, Eq. 21's
+//! $\mathbf n_e = \mathbf n_s\cos\theta + \mathbf t_s\sin\theta$, so that the line's position alone
+//! (through $\mathbf t_s$ and the delta) sets the force. With the discrete
+//! $\hat{\mathbf n}_\alpha$ in its place, the gradient across the line's cells, where the
+//! interface turns from the fluid's slope to the angle, tilts $\mathbf t_c$: the vertical
+//! force on a held sphere at 60° came out 0.082 against 0.187 × 2πσR, with $\mathbf n_e$
+//! 0.181.
 //!
 //! **The angle in the curvature (`ghost_heights`, off by default, not validated).** The
 //! extension alone puts the angle where the particle's forcing holds the fluid: the
@@ -585,12 +591,16 @@ impl Wetting {
                         continue;
                     };
                     let grad = gradient(mesh, alpha, c);
-                    let Some(n_c) = grad.try_normalize(0.0) else {
+                    let along = grad - n_s.dot(&grad) * n_s;
+                    let tangential = along.norm();
+                    let Some(t_s) = along.try_normalize(0.0) else {
                         continue;
                     };
-                    let tangential = (grad - n_s.dot(&grad) * n_s).norm();
                     // grad eps_s = -grad eps_f (boundary values those of the cell beside).
                     let delta = -gauss(mesh, eps, |f| eps[mesh.owner[f]], c).dot(&n_s);
+                    // n_c: the interface's normal at the contact angle (Eq. 21's n_e).
+                    let (cos, sin) = self.angle[p.material[i] as usize];
+                    let n_c = n_s * cos + t_s * sin;
                     let Some(t_c) = (n_s - n_c.dot(&n_s) * n_c).try_normalize(1e-12) else {
                         continue;
                     };
