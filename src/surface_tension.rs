@@ -181,12 +181,19 @@ impl SurfaceTension {
     /// The curvature of the current $\alpha$ and the face force it gives, handed to the
     /// flow for the coming step; `solids`: the resolved particles the interface meets at their contact angle.
     pub fn update(&mut self, mesh: &Mesh, fs: &FreeSurface, flow: &mut Flow, solids: &[Solid]) {
-        self.kappa = self.curvature.curvature(mesh, &fs.alpha, solids);
+        let (mut kappa, mut plain) =
+            self.curvature
+                .curvatures(mesh, &fs.alpha, solids, !solids.is_empty());
         if let Some(k) = self.prescribed {
-            for v in self.kappa.iter_mut().filter(|v| !v.is_nan()) {
+            for v in kappa
+                .iter_mut()
+                .chain(plain.iter_mut().flatten())
+                .filter(|v| !v.is_nan())
+            {
                 *v = k;
             }
         }
+        self.kappa = kappa;
         let force = |kappa: &[f64]| {
             crate::interface::curvature::face_force(
                 mesh,
@@ -199,11 +206,11 @@ impl SurfaceTension {
         };
         let with = force(&self.kappa);
         self.reaction.clear();
-        if !solids.is_empty() {
+        if let Some(plain) = plain {
             // The force without the solids' ghosts: the difference is what the contact
             // angle imposed in the curvature adds to the fluid, whose reaction the
             // solids take (momentum kept).
-            let plain = force(&self.curvature.curvature(mesh, &fs.alpha, &[]));
+            let plain = force(&plain);
             self.reaction
                 .extend(with.iter().zip(&plain).map(|(w, p)| p - w));
         }

@@ -54,7 +54,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::embedded::Solid;
-use super::heights::Heights;
+use super::heights::{Heights, REACH};
 use super::init::cell_tetrahedra;
 use super::level_set::LevelSet;
 use super::plic;
@@ -164,6 +164,20 @@ impl Curvature {
     /// `solids`: the solids inside the mesh the interface meets at their contact angle
     /// (resolved particles; the height functions' embedded ghosts).
     pub fn curvature(&self, mesh: &Mesh, alpha: &ScalarField, solids: &[Solid]) -> Vec<f64> {
+        self.curvatures(mesh, alpha, solids, false).0
+    }
+
+    /// [`Self::curvature`] with the `solids` and, if `plain`, also without them (the
+    /// difference is what their contact angles add), the columns built once: without
+    /// solids a cell's height-function curvature differs only within
+    /// [`super::heights::REACH`] cells of one. Collective.
+    pub fn curvatures(
+        &self,
+        mesh: &Mesh,
+        alpha: &ScalarField,
+        solids: &[Solid],
+        plain: bool,
+    ) -> (Vec<f64>, Option<Vec<f64>>) {
         if let Some(ls) = &self.level_set {
             let all = ls.curvature(mesh, &self.lsq, &alpha.values);
             let kappa = (0..mesh.n_local())
@@ -176,9 +190,56 @@ impl Curvature {
                     }
                 })
                 .collect();
-            return self.extend_and_filter(mesh, kappa);
+            let kappa = self.extend_and_filter(mesh, kappa);
+            return (kappa.clone(), plain.then_some(kappa));
         }
         let grad = self.lsq.grad(mesh, alpha);
+        let unit = |c: usize| {
+            let g = grad[c];
+            (g.norm() > 0.0).then(|| -g / g.norm())
+        };
+        // 1. Height functions wherever the columns exist.
+        let mut kappa = vec![f64::NAN; mesh.n_local()];
+        let mut without = plain.then(|| vec![f64::NAN; mesh.n_local()]);
+        if self.heights.any {
+            let columns = self.heights.heights(mesh, &alpha.values);
+            for c in 0..mesh.n_owned {
+                let a = alpha.values[c];
+                if !(a > CUT_EPSILON && a < 1.0 - CUT_EPSILON) {
+                    continue;
+                }
+                let Some(n) = unit(c) else { continue };
+                let at = mesh.cell_centre[c];
+                let k = |solids: &[Solid]| {
+                    self.heights
+                        .curvature(c, &n, &columns, at, solids)
+                        .unwrap_or(f64::NAN)
+                };
+                kappa[c] = k(solids);
+                if let Some(w) = without.as_mut() {
+                    // A hanging neighbour may be twice the cell's size.
+                    let reach = 2.0 * REACH * mesh.cell_volume[c].cbrt();
+                    let near = solids
+                        .iter()
+                        .any(|s| (at - s.centre).norm() - s.radius < reach);
+                    w[c] = if near { k(&[]) } else { kappa[c] };
+                }
+            }
+            self.heights.recycle(columns);
+        }
+        let kappa = self.complete(mesh, alpha, &grad, kappa);
+        (kappa, without.map(|w| self.complete(mesh, alpha, &grad, w)))
+    }
+
+    /// Steps 2–4 of the curvature from the height functions' `kappa` (NaN where they
+    /// gave none).
+    fn complete(
+        &self,
+        mesh: &Mesh,
+        alpha: &ScalarField,
+        grad: &[Vec3],
+        mut kappa: Vec<f64>,
+    ) -> Vec<f64> {
         let unit = |c: usize| {
             let g = grad[c];
             (g.norm() > 0.0).then(|| -g / g.norm())
@@ -187,25 +248,10 @@ impl Curvature {
             let a = alpha.values[c];
             a > FIT_EPSILON && a < 1.0 - FIT_EPSILON && kappa[c].is_nan()
         };
-        // 1. Height functions wherever the columns exist; 2. where a cell's columns are
-        // incomplete (a nearly empty corner cell, whose neighbour columns reach a cut
-        // cell), the mean of its face neighbours' height curvatures (Popinet 2009's
-        // order of fallbacks).
-        let mut kappa = vec![f64::NAN; mesh.n_local()];
+        // 2. Where a cell's columns are incomplete (a nearly empty corner cell, whose
+        // neighbour columns reach a cut cell), the mean of its face neighbours' height
+        // curvatures (Popinet 2009's order of fallbacks).
         if self.heights.any {
-            let columns = self.heights.heights(mesh, &alpha.values);
-            for (c, k) in kappa.iter_mut().enumerate().take(mesh.n_owned) {
-                let a = alpha.values[c];
-                if a > CUT_EPSILON && a < 1.0 - CUT_EPSILON {
-                    if let Some(n) = unit(c) {
-                        *k = self
-                            .heights
-                            .curvature(c, &n, &columns, mesh.cell_centre[c], solids)
-                            .unwrap_or(f64::NAN);
-                    }
-                }
-            }
-            self.heights.recycle(columns);
             mesh.exchange(&mut kappa, 1);
             kappa = neighbour_mean(mesh, &kappa, |c| missing(c, &kappa));
         }
@@ -218,7 +264,7 @@ impl Curvature {
                 .filter(|&c| missing(c, &kappa) && self.heights.is_box(c))
                 .collect();
             if mesh.sum_usize(boxed.len()) > 0 {
-                let div = normal_divergence(mesh, &grad);
+                let div = normal_divergence(mesh, grad);
                 for c in boxed {
                     kappa[c] = div[c];
                 }

@@ -90,6 +90,9 @@ const HALF_COLUMN: usize = 5;
 /// Face layers around the cut cells in which columns are built: the curvature stencil's
 /// two plus a column's half-length.
 const BAND: usize = HALF_COLUMN + 2;
+/// How far from a cell's centre its height-function curvature reads, in cells: a
+/// column's end, one lateral step and a ghost's contact point beyond it.
+pub const REACH: f64 = (HALF_COLUMN + 3) as f64;
 
 /// No aligned neighbour in a direction (not a column there).
 const NONE: isize = -2;
