@@ -618,6 +618,9 @@ impl Effect for ResolvedCoupling {
                     m.insert(format!("capillary_torque_{axis}"), t[k]);
                 }
             }
+            if let Some(&l) = w.line_length.first() {
+                m.insert("contact_line_length".into(), l);
+            }
         }
         if let Some((_, im)) = &self.immersion {
             // The fluid's liquid volume the liquid set inside the particles changed and

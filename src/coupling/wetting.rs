@@ -145,6 +145,10 @@ pub struct Wetting {
     pub force: Vec<(u64, Vec3, Vec3)>,
     /// The capillary spring's step limit (module doc) [s], once a load was taken.
     pub dt_limit: Option<f64>,
+    /// With `force = "ccf"`: each particle's contact-line length at the last step, the
+    /// volume integral of the line delta $(\nabla\alpha\cdot\mathbf t_s)(\nabla\epsilon_s\cdot\mathbf n_s)$
+    /// [m] (its error is the force's).
+    pub line_length: Vec<f64>,
 }
 
 /// Figures of the extension over a run.
@@ -275,6 +279,7 @@ impl Wetting {
             stats: WettingStats::default(),
             force: Vec::new(),
             dt_limit: None,
+            line_length: Vec::new(),
         })
     }
 
@@ -542,8 +547,8 @@ impl Wetting {
         let cells = flow.reconstruct(mesh, &removed);
         let p = &dem.particles;
         let np = p.len();
-        // Per particle: force, torque.
-        let mut acc = vec![0.0; 6 * np];
+        // Per particle: force, torque (and the contact line's length, after them).
+        let mut acc = vec![0.0; 7 * np];
         let mut add = |i: usize, r: Vec3, f: Vec3| {
             let m = r.cross(&f);
             for k in 0..3 {
@@ -551,6 +556,7 @@ impl Wetting {
                 acc[6 * i + 3 + k] += m[k];
             }
         };
+        let mut line = vec![0.0; np];
         match self.settings.force {
             CapillaryForce::Csf if ghosts => {
                 // Every cell with a force (the ghosts' reaction reaches the pure fluid
@@ -605,15 +611,21 @@ impl Wetting {
                         continue;
                     };
                     if delta > 0.0 {
-                        let f = -self.sigma * t_c * tangential * delta * mesh.cell_volume[c];
-                        add(i, r, f);
+                        let length = tangential * delta * mesh.cell_volume[c];
+                        add(i, r, -self.sigma * t_c * length);
+                        line[i] += length;
                     }
                 }
             }
         }
-        let mut total = vec![0.0; 6 * np];
+        acc[6 * np..].copy_from_slice(&line);
+        let mut total = vec![0.0; 7 * np];
         mesh.comm
             .all_reduce_into(&acc[..], &mut total[..], SystemOperation::sum());
+        self.line_length.clear();
+        if self.settings.force == CapillaryForce::Ccf {
+            self.line_length.extend_from_slice(&total[6 * np..]);
+        }
         let at = |k: usize| Vec3::new(total[k], total[k + 1], total[k + 2]);
         self.force.clear();
         self.force
