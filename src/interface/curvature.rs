@@ -194,10 +194,7 @@ impl Curvature {
             return (kappa.clone(), plain.then_some(kappa));
         }
         let grad = self.lsq.grad(mesh, alpha);
-        let unit = |c: usize| {
-            let g = grad[c];
-            (g.norm() > 0.0).then(|| -g / g.norm())
-        };
+        let unit = |c: usize| outward(grad[c]);
         // 1. Height functions wherever the columns exist.
         let mut kappa = vec![f64::NAN; mesh.n_local()];
         let mut without = plain.then(|| vec![f64::NAN; mesh.n_local()]);
@@ -240,10 +237,7 @@ impl Curvature {
         grad: &[Vec3],
         mut kappa: Vec<f64>,
     ) -> Vec<f64> {
-        let unit = |c: usize| {
-            let g = grad[c];
-            (g.norm() > 0.0).then(|| -g / g.norm())
-        };
+        let unit = |c: usize| outward(grad[c]);
         let missing = |c: usize, kappa: &[f64]| {
             let a = alpha.values[c];
             a > FIT_EPSILON && a < 1.0 - FIT_EPSILON && kappa[c].is_nan()
@@ -418,6 +412,12 @@ impl Curvature {
         mesh.exchange(&mut kappa, 1);
         (kappa, fitted)
     }
+}
+
+/// The interface's unit normal out of the liquid from the liquid fraction's gradient
+/// `g` (none where it vanishes).
+fn outward(g: Vec3) -> Option<Vec3> {
+    (g.norm() > 0.0).then(|| -g / g.norm())
 }
 
 /// `kappa` with every owned cell `take` accepts replaced by the face-area-weighted mean of
