@@ -29,6 +29,18 @@ use crate::observe::young_laplace::HeldMeniscus;
 type RunCase<'a> =
     dyn Fn(&Case, u32, &Path, &str) -> Result<(crate::effect::Metrics, f64, usize), String> + 'a;
 
+/// What every part of the validation runs with: the output and cases folders, the
+/// reference tables, `--quick`, how a case is run, the communicator.
+#[derive(Clone, Copy)]
+struct Part<'a> {
+    out: &'a Path,
+    cases: &'a Path,
+    reference: &'a Path,
+    quick: bool,
+    run_case: &'a RunCase<'a>,
+    comm: &'a SimpleCommunicator,
+}
+
 /// The path and text of the case `name` under `cases`.
 fn case_text(cases: &Path, name: &str) -> Result<(std::path::PathBuf, String), String> {
     let path = cases.join(name);
@@ -63,23 +75,31 @@ pub fn run_validation(
         super::run_case_reusing(case, n, None, out, tag, comm, reuse)
     };
     let (t0, rank, reference) = super::begin(out, cases, comm)?;
+    let part = Part {
+        out,
+        cases,
+        reference: &reference,
+        quick,
+        run_case: &run_case,
+        comm,
+    };
     let mut rows = Vec::new();
     let series = if wanted("plate") {
-        plate(out, cases, &reference, quick, &run_case, &mut rows, comm)?
+        plate(&part, &mut rows)?
     } else {
         Vec::new()
     };
     if wanted("free") {
-        free_spheres(out, cases, &reference, quick, &run_case, &mut rows)?;
+        free_spheres(&part, &mut rows)?;
     }
     if wanted("held") {
-        held_spheres(out, cases, &reference, quick, &run_case, &mut rows)?;
+        held_spheres(&part, &mut rows)?;
     }
     if wanted("floating") {
-        floating_spheres(out, cases, &reference, quick, &run_case, &mut rows)?;
+        floating_spheres(&part, &mut rows)?;
     }
     let pair = if wanted("pair") {
-        attracting_pair(out, cases, quick, &run_case, &mut rows)?
+        attracting_pair(&part, &mut rows)?
     } else {
         Vec::new()
     };
@@ -133,15 +153,15 @@ type Series = Vec<(String, Vec<(f64, f64)>, bool)>;
 /// The meniscus at a vertical plate (`cases/capillary/plate.toml`): the exact solution
 /// as implemented against the table, then the runs' rise against it; their histories
 /// and the exact values for `capillary.png`.
-fn plate(
-    out: &Path,
-    cases: &Path,
-    reference: &Path,
-    quick: bool,
-    run_case: &RunCase,
-    rows: &mut Vec<Row>,
-    comm: &SimpleCommunicator,
-) -> Result<Series, String> {
+fn plate(part: &Part, rows: &mut Vec<Row>) -> Result<Series, String> {
+    let Part {
+        out,
+        cases,
+        reference,
+        quick,
+        run_case,
+        comm,
+    } = *part;
     // The exact solution as implemented against the table.
     let mut worst = 0.0_f64;
     for kind in ["plate_height", "plate_profile"] {
@@ -237,14 +257,15 @@ fn plate(
 /// $-R\cos\theta$ (0.05 R) for 30°–120° with Model B, and at 60° with Model A and with the
 /// contact-line force; the extension's volume error (1e-12) and its pseudo-time steps.
 /// `--quick`: 60° with Model B (at 4 cells per radius it sits 0.051 R high).
-fn free_spheres(
-    out: &Path,
-    cases: &Path,
-    reference: &Path,
-    quick: bool,
-    run_case: &RunCase,
-    rows: &mut Vec<Row>,
-) -> Result<(), String> {
+fn free_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
+    let Part {
+        out,
+        cases,
+        reference,
+        quick,
+        run_case,
+        ..
+    } = *part;
     let limits = table(
         reference,
         "float_bo0_limits.csv",
@@ -369,14 +390,15 @@ const N_PAIR: u32 = 4;
 /// over the last fifth of the run (0.05 R); a sphere of density 4 at 90°, for which the
 /// table has no root, sinks (its top ends below the far-field level).
 /// `--quick`: density 2 at 90° at 4 cells per radius (at 3 it sinks).
-fn floating_spheres(
-    out: &Path,
-    cases: &Path,
-    reference: &Path,
-    quick: bool,
-    run_case: &RunCase,
-    rows: &mut Vec<Row>,
-) -> Result<(), String> {
+fn floating_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
+    let Part {
+        out,
+        cases,
+        reference,
+        quick,
+        run_case,
+        ..
+    } = *part;
     let bond = 0.5;
     let equilibria = super::table_where(
         reference,
@@ -482,12 +504,16 @@ fn floating_spheres(
 /// falls). `--quick`: 2.5 R. The series for the plot, with the
 /// linear-superposition estimate.
 fn attracting_pair(
-    out: &Path,
-    cases: &Path,
-    quick: bool,
-    run_case: &RunCase,
+    part: &Part,
     rows: &mut Vec<Row>,
 ) -> Result<Vec<crate::io::plot::Series>, String> {
+    let Part {
+        out,
+        cases,
+        quick,
+        run_case,
+        ..
+    } = *part;
     let (path, text) = case_text(cases, "capillary/float_pair.toml")?;
     let runs: &[(f64, u32)] = if quick {
         &[(2.5, N_PAIR)]
@@ -586,14 +612,15 @@ const N_HELD: u32 = 4;
 /// and at 60° 0.1 and 0.87 R below it with Model B, at 60° and 0.1 R below with Model A
 /// and with the contact-line force; at 90° and 0.43 R also at 3 cells per radius (the
 /// error falls with resolution). `--quick`: 90°, 0.43 R.
-fn held_spheres(
-    out: &Path,
-    cases: &Path,
-    reference: &Path,
-    quick: bool,
-    run_case: &RunCase,
-    rows: &mut Vec<Row>,
-) -> Result<(), String> {
+fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
+    let Part {
+        out,
+        cases,
+        reference,
+        quick,
+        run_case,
+        ..
+    } = *part;
     let bond = 0.1;
     let forces = super::table_where(
         reference,
