@@ -27,6 +27,7 @@
 //! (~ μ 4πR²/h): case 1 at 10 cells per diameter grew ×2.2 per step at 0.25 and at 0.2
 //! of it, and was smooth at 0.1.
 
+pub mod contact_line;
 pub mod forcing;
 pub mod immersion;
 pub mod resolved;
@@ -274,7 +275,18 @@ impl ResolvedCoupling {
         reaction: &[f64],
     ) {
         if let Some(w) = self.wetting.as_mut() {
-            w.take_virtual_force(mesh, flow, alpha, &self.vf, dem, reaction);
+            w.take_virtual_force(
+                mesh,
+                flow,
+                alpha,
+                wetting::Covered {
+                    vf: &self.vf,
+                    index: &self.index,
+                    h_p: self.h_p,
+                },
+                dem,
+                reaction,
+            );
         }
     }
 

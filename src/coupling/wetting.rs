@@ -76,11 +76,14 @@
 //! paper's Eq. 41 lost its minus sign and leaves $\mathbf n_c$ undefined: here it is the
 //! interface's normal at the contact angle, Eq. 21's
 //! $\mathbf n_e = \mathbf n_s\cos\theta + \mathbf t_s\sin\theta$, so that the line's position alone
-//! (through $\mathbf t_s$ and the delta) sets the force. With the discrete
+//! (through $\mathbf t_s$ and the line) sets the force. With the discrete
 //! $\hat{\mathbf n}_\alpha$ in its place, the gradient across the line's cells, where the
 //! interface turns from the fluid's slope to the angle, tilts $\mathbf t_c$: the vertical
 //! force on a held sphere at 60° came out 0.082 against 0.187 × 2πσR, with $\mathbf n_e$
-//! 0.181.
+//! 0.181. The line delta itself is replaced by the line: $-\sigma\mathbf t_c$ is integrated
+//! along the traced isoline $\alpha = \tfrac12$ on the sphere ([`super::contact_line`]),
+//! because the volume sum of the delta falls short of the line's length (77–83 % at
+//! 4 cells per radius away from the equator) and the force with it.
 //!
 //! **The angle in the curvature (`ghost_heights`, off by default, not validated).** The
 //! extension alone puts the angle where the particle's forcing holds the fluid: the
@@ -112,8 +115,9 @@
 //!
 //! Periodic images of a particle are not extended (as in [`super::void_fraction`]).
 
+use super::contact_line::{self, Icosphere};
 use super::immersion::{fluid_liquid_volume, give_back};
-use super::void_fraction::VoidFraction;
+use super::void_fraction::{CellIndex, VoidFraction};
 use crate::case::{CapillaryForce, CapillarySection, Case, WettingModel};
 use crate::fields::ScalarField;
 use crate::flow::Flow;
@@ -123,6 +127,18 @@ use crate::particles::dem::Dem;
 
 /// The share of the largest monotone pseudo-time step taken.
 const COURANT: f64 = 0.9;
+
+/// Where the particles lie on the mesh: their void fraction, the cell index and the
+/// particles' cell size.
+#[derive(Clone, Copy)]
+pub struct Covered<'a> {
+    /// The particles' void fraction, ghosts exchanged.
+    pub vf: &'a VoidFraction,
+    /// The owned cells' boxes.
+    pub index: &'a CellIndex,
+    /// The cells' size around the particles [m].
+    pub h_p: f64,
+}
 
 /// The extension and the capillary force of `[coupling.capillary]`.
 #[derive(Debug)]
@@ -145,10 +161,11 @@ pub struct Wetting {
     pub force: Vec<(u64, Vec3, Vec3)>,
     /// The capillary spring's step limit (module doc) [s], once a load was taken.
     pub dt_limit: Option<f64>,
-    /// With `force = "ccf"`: each particle's contact-line length at the last step, the
-    /// volume integral of the line delta $(\nabla\alpha\cdot\mathbf t_s)(\nabla\epsilon_s\cdot\mathbf n_s)$
-    /// [m] (its error is the force's).
+    /// With `force = "ccf"`: each particle's contact-line length at the last step, that
+    /// of its traced line ([`contact_line`]) [m].
     pub line_length: Vec<f64>,
+    /// The tessellations the contact lines are traced on, one per level used.
+    spheres: Vec<Icosphere>,
 }
 
 /// Figures of the extension over a run.
@@ -280,6 +297,7 @@ impl Wetting {
             force: Vec::new(),
             dt_limit: None,
             line_length: Vec::new(),
+            spheres: Vec::new(),
         })
     }
 
@@ -496,10 +514,11 @@ impl Wetting {
         mesh: &Mesh,
         flow: &mut Flow,
         alpha: &ScalarField,
-        vf: &VoidFraction,
+        solids: Covered,
         dem: &Dem,
         reaction: &[f64],
     ) {
+        let Covered { vf, index, h_p } = solids;
         use mpi::collective::SystemOperation;
         use mpi::traits::CommunicatorCollectives;
         if !self.active {
@@ -547,8 +566,8 @@ impl Wetting {
         let cells = flow.reconstruct(mesh, &removed);
         let p = &dem.particles;
         let np = p.len();
-        // Per particle: force, torque (and the contact line's length, after them).
-        let mut acc = vec![0.0; 7 * np];
+        // Per particle: force, torque.
+        let mut acc = vec![0.0; 6 * np];
         let mut add = |i: usize, r: Vec3, f: Vec3| {
             let m = r.cross(&f);
             for k in 0..3 {
@@ -556,7 +575,6 @@ impl Wetting {
                 acc[6 * i + 3 + k] += m[k];
             }
         };
-        let mut line = vec![0.0; np];
         match self.settings.force {
             CapillaryForce::Csf if ghosts => {
                 // Every cell with a force (the ghosts' reaction reaches the pure fluid
@@ -585,51 +603,76 @@ impl Wetting {
                     }
                 }
             }
-            CapillaryForce::Ccf => {
-                for &c in vf.touched() {
-                    let i = vf.owner_particle[c];
-                    if c >= mesh.n_owned || i == u32::MAX {
-                        continue;
-                    }
-                    let i = i as usize;
-                    let r = mesh.cell_centre[c] - p.x[i];
-                    let Some(n_s) = (-r).try_normalize(1e-9 * p.radius[i]) else {
-                        continue;
-                    };
-                    let grad = gradient(mesh, alpha, c);
-                    let along = grad - n_s.dot(&grad) * n_s;
-                    let tangential = along.norm();
-                    let Some(t_s) = along.try_normalize(0.0) else {
-                        continue;
-                    };
-                    // grad eps_s = -grad eps_f (boundary values those of the cell beside).
-                    let delta = -gauss(mesh, eps, |f| eps[mesh.owner[f]], c).dot(&n_s);
-                    // n_c: the interface's normal at the contact angle (Eq. 21's n_e).
-                    let (cos, sin) = self.angle[p.material[i] as usize];
-                    let n_c = n_s * cos + t_s * sin;
-                    let Some(t_c) = (n_s - n_c.dot(&n_s) * n_c).try_normalize(1e-12) else {
-                        continue;
-                    };
-                    if delta > 0.0 {
-                        let length = tangential * delta * mesh.cell_volume[c];
-                        add(i, r, -self.sigma * t_c * length);
-                        line[i] += length;
-                    }
-                }
-            }
+            // The line's force is added below, after the reduction: every rank traces
+            // the same line.
+            CapillaryForce::Ccf => {}
         }
-        acc[6 * np..].copy_from_slice(&line);
-        let mut total = vec![0.0; 7 * np];
+        let mut total = vec![0.0; 6 * np];
         mesh.comm
             .all_reduce_into(&acc[..], &mut total[..], SystemOperation::sum());
         self.line_length.clear();
         if self.settings.force == CapillaryForce::Ccf {
-            self.line_length.extend_from_slice(&total[6 * np..]);
+            for i in 0..np {
+                let (f, m, length) = self.line_force(mesh, index, h_p, alpha, dem, i);
+                for k in 0..3 {
+                    total[6 * i + k] += f[k];
+                    total[6 * i + 3 + k] += m[k];
+                }
+                self.line_length.push(length);
+            }
         }
         let at = |k: usize| Vec3::new(total[k], total[k + 1], total[k + 2]);
         self.force.clear();
         self.force
             .extend((0..np).map(|i| (p.id[i], at(6 * i), at(6 * i + 3))));
+    }
+
+    /// The contact-line force (Eqs. 40–41) on particle `i`: $-\sigma\mathbf t_c$ per unit
+    /// length of its traced contact line ([`contact_line`]), on a tessellation of edges at
+    /// most half the particles' cell size `h_p`. Its force, torque about the centre and the
+    /// line's length. Collective.
+    fn line_force(
+        &mut self,
+        mesh: &Mesh,
+        index: &CellIndex,
+        h_p: f64,
+        alpha: &ScalarField,
+        dem: &Dem,
+        i: usize,
+    ) -> (Vec3, Vec3, f64) {
+        let p = &dem.particles;
+        let (x, radius) = (p.x[i], p.radius[i]);
+        let level = Icosphere::level_for(radius, 0.5 * h_p);
+        if !self.spheres.iter().any(|s| s.level == level) {
+            self.spheres.push(Icosphere::new(level));
+        }
+        let sphere = self.spheres.iter().find(|s| s.level == level).unwrap();
+        let values = contact_line::sample(
+            mesh,
+            index,
+            alpha,
+            |c| gradient(mesh, alpha, c),
+            sphere,
+            x,
+            radius,
+            h_p,
+        );
+        let (cos, sin) = self.angle[p.material[i] as usize];
+        let (mut f, mut m, mut length) = (Vec3::zeros(), Vec3::zeros(), 0.0);
+        for g in contact_line::trace(sphere, &values, x, radius) {
+            let r = g.x - x;
+            let n_s = -r / radius;
+            // n_c: the interface's normal at the contact angle (Eq. 21's n_e).
+            let n_c = n_s * cos + g.t_s * sin;
+            let Some(t_c) = (n_s - n_c.dot(&n_s) * n_c).try_normalize(1e-12) else {
+                continue;
+            };
+            let df = -self.sigma * g.length * t_c;
+            f += df;
+            m += r.cross(&df);
+            length += g.length;
+        }
+        (f, m, length)
     }
 
     /// The capillary spring's step limit (module doc), logged.
@@ -680,6 +723,53 @@ mod tests {
                 let off = Vec3::new((t + 0.2).sin(), 0.0, -(t + 0.2).cos());
                 assert!(velocity(model, n_s, off, 0.8, angle).dot(&off).abs() > 1e-3);
             }
+        }
+    }
+
+    /// The traced contact line has the line's length: a sphere of 4 cells per radius
+    /// cut by a flat interface (the liquid fraction a one-cell ramp, as a VoF field is)
+    /// at heights from 0.8 R below the equator to 0.5 R above it, within 3 % (the
+    /// blended samples put a sharp interface within 0.05 cells of its place, which at
+    /// 0.8 R below is 2 % of the line's length).
+    #[test]
+    fn the_traced_contact_line_has_the_line_length() {
+        use crate::coupling::void_fraction::tests::gmsh_mesh;
+        use crate::fields::BoundaryCondition;
+        let s = crate::linalg::test_session();
+        let Some(m) = gmsh_mesh("hex_box.geo", 16, s.world()) else {
+            return;
+        };
+        let index = CellIndex::new(&m);
+        let (x, r) = (Vec3::new(0.507, 0.494, 0.503), 0.25);
+        let bcs = vec![BoundaryCondition::ZeroGradient; m.patches.len()];
+        let mut alpha = ScalarField::new("alpha", &m, bcs);
+        let h = 1.0 / 16.0;
+        let sphere = Icosphere::new(Icosphere::level_for(r, 0.5 * h));
+        for below in [0.0, 0.3, 0.6, 0.8, -0.5] {
+            let level = x.z - below * r;
+            for (c, a) in alpha.values.iter_mut().enumerate() {
+                *a = ((level - m.cell_centre[c].z) / h + 0.5).clamp(0.0, 1.0);
+            }
+            alpha.update_boundary(&m);
+            let values = contact_line::sample(
+                &m,
+                &index,
+                &alpha,
+                |c| gradient(&m, &alpha, c),
+                &sphere,
+                x,
+                r,
+                h,
+            );
+            assert!(values.iter().all(Option::is_some), "every vertex is held");
+            let line = contact_line::trace(&sphere, &values, x, r);
+            let length: f64 = line.iter().map(|g| g.length).sum();
+            let exact = 2.0 * std::f64::consts::PI * r * (1.0 - below * below).sqrt();
+            eprintln!("{below} R below the equator: traced {length:.4}, exact {exact:.4}");
+            assert!(
+                (length / exact - 1.0).abs() < 0.03,
+                "{below} R below: {length} against {exact}"
+            );
         }
     }
 }
