@@ -741,3 +741,64 @@ mod tests {
         assert!((fit_curvature(&inverted).unwrap().0 * r + 1.0).abs() < 5e-3);
     }
 }
+
+#[cfg(test)]
+mod solid_tests {
+    use super::*;
+    use crate::coupling::void_fraction::tests::gmsh_mesh;
+    use crate::fields::BoundaryCondition;
+
+    /// The curvature without the solids that [`Curvature::curvatures`] evaluates again
+    /// only within `REACH` cells of a solid equals the curvature computed without any
+    /// solid everywhere, bit for bit, while the solid changes the curvature near it.
+    #[test]
+    fn the_plain_curvature_equals_the_curvature_without_solids() {
+        let s = crate::linalg::test_session();
+        let Some(m) = gmsh_mesh("hex_box.geo", 24, s.world()) else {
+            return;
+        };
+        let bcs = vec![BoundaryCondition::ZeroGradient; m.patches.len()];
+        let mut alpha = ScalarField::new("alpha", &m, bcs);
+        // A wavy interface z = 0.5 + 0.1 cos(2 pi x), liquid below, by 4^3 samples a cell.
+        let h = 1.0 / 24.0;
+        let level = |x: f64| 0.5 + 0.1 * (2.0 * std::f64::consts::PI * x).cos();
+        for c in 0..m.n_owned {
+            let x = m.cell_centre[c];
+            let mut wet = 0;
+            for i in 0..4 {
+                for k in 0..4 {
+                    let px = x.x + (f64::from(i) - 1.5) * h / 4.0;
+                    let pz = x.z + (f64::from(k) - 1.5) * h / 4.0;
+                    if pz < level(px) {
+                        wet += 4;
+                    }
+                }
+            }
+            alpha.values[c] = f64::from(wet) / 64.0;
+        }
+        alpha.exchange(&m);
+        alpha.update_boundary(&m);
+        let slopes = vec![0.0; m.patches.len()];
+        let curvature =
+            Curvature::new(&m, CurvatureMethod::HeightFunction, 0, &slopes, None).unwrap();
+        let solid = Solid {
+            centre: Vec3::new(0.3, 0.45, 0.55),
+            radius: 0.1,
+            cos_theta: 0.5,
+        };
+        let (with, plain) = curvature.curvatures(&m, &alpha, &[solid], true);
+        let plain = plain.unwrap();
+        let none = curvature.curvature(&m, &alpha, &[]);
+        let mut changed = 0;
+        for c in 0..m.n_owned {
+            assert_eq!(plain[c].to_bits(), none[c].to_bits(), "cell {c}");
+            if with[c].to_bits() != none[c].to_bits() {
+                changed += 1;
+            }
+        }
+        assert!(
+            m.sum_usize(changed) > 0,
+            "the solid changes no cell's curvature"
+        );
+    }
+}
