@@ -7,7 +7,8 @@
 //! mean over the same layers (3 %, [`crate::observe::plate`]), and how much it still
 //! moved over the last tenth of the run (1 %). `capillary.png` plots the rise against
 //! time with the exact values. Then the particles' wetting: the free sphere at vanishing
-//! Bond number (`free_spheres`), the sphere held across the interface (`held_spheres`),
+//! Bond number (`free_spheres`), the sphere held across the interface (`held_spheres`)
+//! and at the height of its largest push and pull (`pushed_and_pulled`, with `held`),
 //! the sphere floating with gravity
 //! (`floating_spheres`) and two floating spheres' attraction (`attracting_pair`,
 //! plotted in `capillary_pair.png`). `--reuse` reads back the runs already finished in
@@ -94,6 +95,7 @@ pub fn run_validation(
     }
     if wanted("held") {
         held_spheres(&part, &mut rows)?;
+        pushed_and_pulled(&part, &mut rows)?;
     }
     if wanted("floating") {
         floating_spheres(&part, &mut rows)?;
@@ -791,6 +793,93 @@ fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
             error: (ef - ec).max(0.0),
             tolerance: 0.0,
             wall_s: 0.0,
+        });
+    }
+    Ok(())
+}
+
+/// The largest restoring force (`cases/capillary/held_sphere.toml` at 90°, Bond 0.1):
+/// the sphere held at the height where the capillary force of a freely deforming
+/// meniscus peaks, pushed 1.6 R below the initial interface and pulled 1.6 R above it,
+/// the interface started dipped or raised around it by a Gaussian of 0.9 R (from a flat
+/// start the pushed sphere is simply submerged, the pulled one left dry); its vertical
+/// capillary force against `float_bo0_limits.csv`'s `F_push_max` and `F_pull_max`
+/// (10 %, the table's tolerance), with the exact force at the measured height
+/// ([`HeldMeniscus`] at B = 0.1) in the label. With the contact-line force and with
+/// Model B's CSF. Not in `--quick`.
+fn pushed_and_pulled(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
+    let Part {
+        out,
+        cases,
+        reference,
+        quick,
+        run_case,
+        ..
+    } = *part;
+    if quick {
+        return Ok(());
+    }
+    let (bond, theta) = (0.1f64, 90u32);
+    let limits = table(
+        reference,
+        "float_bo0_limits.csv",
+        None,
+        &[
+            "theta_deg",
+            "F_push_max_over_2pi_sigma_R",
+            "F_pull_max_over_2pi_sigma_R",
+        ],
+    )?;
+    let limit = limits
+        .iter()
+        .find(|r| (r[0] - f64::from(theta)).abs() < 1e-9)
+        .ok_or_else(|| format!("float_bo0_limits.csv: no row for {theta} deg"))?;
+    let (path, text) = case_text(cases, "capillary/held_sphere.toml")?;
+    let two_pi = 2.0 * std::f64::consts::PI;
+    // (pushed or pulled, centre above the initial interface [R], the interface's Gaussian
+    // bump [R], force, the table's largest force)
+    for (how, zs, bump, force, largest) in [
+        ("pushed", -1.6, -0.9, "ccf", limit[1]),
+        ("pulled", 1.6, 0.9, "ccf", -limit[2]),
+        ("pushed", -1.6, -0.9, "csf", limit[1]),
+        ("pulled", 1.6, 0.9, "csf", -limit[2]),
+    ] {
+        let edited = wetting_edit(
+            &text,
+            ("contact_angle = 90.0", theta),
+            ("positions = [[5.0, 5.0, 3.46]]", [5.0, 5.0, 3.03 + zs]),
+            ("b", force),
+        )
+        .replace(
+            "initial = \"3.03 - z\"",
+            &format!("initial = \"3.03 - z + ({bump})*exp(-((x-5)^2+(y-5)^2)/4)\""),
+        );
+        let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
+        let tag = format!("{how}{theta}-{force}-N{N_HELD}");
+        let (m, wall, cells) = run_case(&case, N_HELD, out, &tag)?;
+        let what = format!(
+            "held sphere {how}, B = {bond}, {theta} deg, model B, {}, {N_HELD} cells per \
+             radius ({cells} cells)",
+            force.to_uppercase()
+        );
+        let shift = get(&m, "far_field_image_shift", &what)?;
+        let height = get(&m, "particle0_height_above_far_field", &what)? - shift;
+        let capillary = get(&m, "particle0_capillary_fz", &what)? / two_pi;
+        let exact = HeldMeniscus::new(height, f64::from(theta).to_radians(), bond.powf(-0.5))
+            .ok_or_else(|| format!("{what}: no exact meniscus at {height:.3} R"))?;
+        rows.push(Row {
+            label: format!(
+                "{what}, {height:.3} R above the far-field level: vertical capillary force \
+                 [2 pi sigma R] against the largest {} force of float_bo0_limits.csv, \
+                 relative (the exact meniscus at this height and B = {bond}: {:.3})",
+                if how == "pushed" { "push" } else { "pull" },
+                exact.force
+            ),
+            value: capillary,
+            reference: largest,
+            error: (capillary / largest - 1.0).abs(),
+            tolerance: 0.1,
+            wall_s: wall,
         });
     }
     Ok(())
