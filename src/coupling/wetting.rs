@@ -83,7 +83,9 @@
 //! 0.181. The line delta itself is replaced by the line: $-\sigma\mathbf t_c$ is integrated
 //! along the traced isoline $\alpha = \tfrac12$ on the sphere ([`super::contact_line`]),
 //! because the volume sum of the delta falls short of the line's length (77–83 % at
-//! 4 cells per radius away from the equator) and the force with it.
+//! 4 cells per radius away from the equator) and the force with it. The traced line
+//! is where the fluid's meniscus meets the sphere, so the force is as right as that
+//! meniscus: where the meniscus misses the angle (next paragraph), so does the force.
 //!
 //! **The angle in the curvature (`ghost_heights`, off by default, not validated).** The
 //! extension alone puts the angle where the particle's forcing holds the fluid: the
