@@ -8,11 +8,11 @@
 //! moved over the last tenth of the run (1 %). `capillary.png` plots the rise against
 //! time with the exact values. Then the particles' wetting: the free sphere at vanishing
 //! Bond number (`free_spheres`), the sphere held across the interface (`held_spheres`)
-//! and at the height of its largest push and pull (`pushed_and_pulled`, with `held`),
+//! and at the height of its largest push and pull (`pushed_and_pulled`),
 //! the sphere floating with gravity
 //! (`floating_spheres`) and two floating spheres' attraction (`attracting_pair`,
 //! plotted in `capillary_pair.png`). `--reuse` reads back the runs already finished in
-//! the output folder; `--only plate,free,held,floating,pair` runs those parts alone (the
+//! the output folder; `--only plate,free,held,push,floating,pair` runs those parts alone (the
 //! whole takes about 2.5 h on two cores).
 
 use std::path::Path;
@@ -50,7 +50,7 @@ fn case_text(cases: &Path, name: &str) -> Result<(std::path::PathBuf, String), S
 }
 
 /// The parts of the validation, as `--only` names them.
-pub const CAPILLARY_RUNS: [&str; 5] = ["plate", "free", "held", "floating", "pair"];
+pub const CAPILLARY_RUNS: [&str; 6] = ["plate", "free", "held", "push", "floating", "pair"];
 
 /// The validation (rank 0 writes `validation.json` and the plot into `out`); with
 /// `opts.only`, the named parts of [`CAPILLARY_RUNS`] alone.
@@ -95,6 +95,8 @@ pub fn run_validation(
     }
     if wanted("held") {
         held_spheres(&part, &mut rows)?;
+    }
+    if wanted("push") {
         pushed_and_pulled(&part, &mut rows)?;
     }
     if wanted("floating") {
