@@ -159,6 +159,8 @@ pub fn sample(
     // (sum of w alpha, sum of w) per vertex.
     let mut mine = vec![0.0; 2 * n];
     let box_half = Vec3::repeat(reach);
+    // Each cell's gradient once: a cell reaches several vertices.
+    let mut grads: HashMap<usize, Vec3> = HashMap::new();
     for (k, v) in sphere.vertices.iter().enumerate() {
         let x = centre + radius * v;
         index.cells_near(x - box_half, x + box_half, &mut near);
@@ -167,7 +169,8 @@ pub fn sample(
             let h = mesh.cell_volume[c].cbrt();
             let w: f64 = d.iter().map(|t| (1.0 - t.abs() / h).max(0.0)).product();
             if w > 0.0 {
-                let a = alpha.values[c] + gradient(c).dot(&d);
+                let g = *grads.entry(c).or_insert_with(|| gradient(c));
+                let a = alpha.values[c] + g.dot(&d);
                 mine[2 * k] += w * a;
                 mine[2 * k + 1] += w;
             }

@@ -601,6 +601,16 @@ fn attracting_pair(
     ])
 }
 
+/// A held sphere's run read back: the box's image shift [R], the centre's height above
+/// the far-field level less that shift (the level an isolated sphere would see) [R], and
+/// the vertical capillary force [2πσR].
+fn held_reading(m: &crate::effect::Metrics, what: &str) -> Result<(f64, f64, f64), String> {
+    let shift = get(m, "far_field_image_shift", what)?;
+    let height = get(m, "particle0_height_above_far_field", what)? - shift;
+    let capillary = get(m, "particle0_capillary_fz", what)? / (2.0 * std::f64::consts::PI);
+    Ok((shift, height, capillary))
+}
+
 /// Cells per sphere radius of the held sphere.
 const N_HELD: u32 = 4;
 
@@ -687,9 +697,7 @@ fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
             model.to_uppercase(),
             force.to_uppercase()
         );
-        let shift = get(&m, "far_field_image_shift", &what)?;
-        let height = get(&m, "particle0_height_above_far_field", &what)? - shift;
-        let capillary = get(&m, "particle0_capillary_fz", &what)? / two_pi;
+        let (shift, height, capillary) = held_reading(&m, &what)?;
         let pressure = get(&m, "particle0_fluid_fz", &what)? / two_pi - capillary;
         let what = format!("{what}, {height:.3} R above the far-field level");
         let expected_capillary = at(height, |r| r.1)?;
@@ -837,7 +845,6 @@ fn pushed_and_pulled(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
         .find(|r| (r[0] - f64::from(theta)).abs() < 1e-9)
         .ok_or_else(|| format!("float_bo0_limits.csv: no row for {theta} deg"))?;
     let (path, text) = case_text(cases, "capillary/held_sphere.toml")?;
-    let two_pi = 2.0 * std::f64::consts::PI;
     // (pushed or pulled, centre above the initial interface [R], the interface's Gaussian
     // bump [R], force, the table's largest force)
     for (how, zs, bump, force, largest) in [
@@ -864,9 +871,7 @@ fn pushed_and_pulled(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
              radius ({cells} cells)",
             force.to_uppercase()
         );
-        let shift = get(&m, "far_field_image_shift", &what)?;
-        let height = get(&m, "particle0_height_above_far_field", &what)? - shift;
-        let capillary = get(&m, "particle0_capillary_fz", &what)? / two_pi;
+        let (_, height, capillary) = held_reading(&m, &what)?;
         let exact = HeldMeniscus::new(height, f64::from(theta).to_radians(), bond.powf(-0.5))
             .ok_or_else(|| format!("{what}: no exact meniscus at {height:.3} R"))?;
         rows.push(Row {
