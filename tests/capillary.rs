@@ -114,6 +114,87 @@ fn bad_meniscus_input_names_the_key() {
     );
 }
 
+const FIBRE: &str = "cases/capillary/fibre.toml";
+
+/// Goal: the pool's meniscus on a vertical fibre (a fixed cylinder of radius l_c, 4
+/// cells per radius, 30 degrees, Model B extended as a distance with the ghost heights)
+/// rises to the exact axisymmetric meniscus's mean over the ring of cells beside the
+/// fibre within 3 %, nearly at rest, with the fluid's liquid volume kept by the
+/// extension; a quick variant of `validate capillary --only fibre` (the pool 4 l_c wide
+/// instead of 6, to t = 40 instead of 60).
+#[test]
+fn a_fibre_meniscus_rises_to_the_exact_height() {
+    let d = tmpdir("capillary_fibre");
+    let case = edited(FIBRE, &d, "fibre.toml", |t| {
+        t.replace("L = 6,", "L = 4,")
+            .replace("far = 4.0", "far = 3.0")
+            .replace("end_time = 60.0", "end_time = 40.0")
+    });
+    let s = run_case(&case, "N=4", 1, &d.join("out"));
+    let e = metric(&s, "fibre_meniscus_rise_error");
+    assert!(
+        e <= 0.03,
+        "rise {} against {} (error {e})",
+        metric(&s, "fibre_meniscus_rise"),
+        metric(&s, "fibre_meniscus_rise_exact")
+    );
+    assert_eq!(metric(&s, "fibre_meniscus_pass"), 1.0);
+    let change = metric(&s, "fibre_meniscus_rise_change");
+    assert!(change <= 0.01, "still moving: {change}");
+    assert!(metric(&s, "wetting_volume_error") <= 1e-12);
+    assert!(std::fs::read_to_string(d.join("out/fibre_meniscus.csv"))
+        .unwrap()
+        .contains("t,z_ring,z_far,rise"));
+}
+
+/// Goal: `[[coupling.fixed]]` and `[free_surface.fibre_meniscus]` without what they need
+/// are refused naming the key.
+#[test]
+fn bad_fibre_input_names_the_key() {
+    let d = tmpdir("capillary_fibre_bad");
+    assert_refused(
+        FIBRE,
+        &d,
+        &[
+            (
+                "a fibre of no radius",
+                |t| t.replace("radius = 1.0\nmaterial", "radius = 0.0\nmaterial"),
+                "coupling.fixed[0].radius",
+            ),
+            (
+                "a fibre of an unknown material",
+                |t| t.replace("material = \"fibre\"", "material = \"glass\""),
+                "coupling.fixed[0].material",
+            ),
+            (
+                "a fibre without an axis",
+                |t| t.replace("axis = [0.0, 0.0, 1.0]", "axis = [0.0, 0.0, 0.0]"),
+                "coupling.fixed[0].axis",
+            ),
+            (
+                "a fibre across gravity",
+                |t| t.replace("axis = [0.0, 0.0, 1.0]", "axis = [1.0, 0.0, 0.0]"),
+                "free_surface.fibre_meniscus.body",
+            ),
+            (
+                "a meniscus on no fibre",
+                |t| t.replace("far = 4.0", "far = 4.0\nbody = 3"),
+                "free_surface.fibre_meniscus.body",
+            ),
+            (
+                "a far level inside the fibre",
+                |t| t.replace("far = 4.0", "far = 0.5"),
+                "free_surface.fibre_meniscus.far",
+            ),
+            (
+                "a shape not known",
+                |t| t.replace("shape = \"cylinder\"", "shape = \"cone\""),
+                "unknown variant `cone`, expected `cylinder`",
+            ),
+        ],
+    );
+}
+
 const FREE_SPHERE: &str = "cases/capillary/free_sphere.toml";
 
 /// The free sphere's case until `end`, its angle `theta`, released with its equator on

@@ -48,6 +48,34 @@ pub struct CouplingSection {
     /// `[free_surface] surface_tension`. Absent: off, and the liquid inside a particle is
     /// that of the flat waterline around it (a 90° angle, [`crate::coupling::immersion`]).
     pub capillary: Option<CapillarySection>,
+    /// `[[coupling.fixed]]`: bodies that do not move (a fibre), seen by the flow as the
+    /// particles' surfaces are ([`crate::coupling::body`]).
+    #[serde(default)]
+    pub fixed: Vec<FixedSection>,
+}
+
+/// `[[coupling.fixed]]`: a fixed body.
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FixedSection {
+    /// The shape: `cylinder` (infinite, through the whole mesh).
+    pub shape: FixedShape,
+    /// A point of the cylinder's axis [m].
+    pub point: [f64; 3],
+    /// The cylinder's axis [-], non-zero (normalised).
+    pub axis: [f64; 3],
+    /// The cylinder's radius [m], > 0.
+    pub radius: f64,
+    /// A `[[particles.material]]` name: its `contact_angle` is the body's.
+    pub material: String,
+}
+
+/// `[[coupling.fixed]] shape`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum FixedShape {
+    /// An infinite cylinder.
+    Cylinder,
 }
 
 /// `[coupling.capillary]`.
@@ -82,6 +110,25 @@ pub struct CapillarySection {
     /// validated yet).
     #[serde(default)]
     pub ghost_heights: bool,
+    /// What the pseudo-time equation extends: `fraction` (default; the liquid fraction
+    /// itself, as the paper) or `distance` (the level set of the liquid fraction, each
+    /// cell inside the particle then cut by its plane: a sharp virtual interface, see
+    /// [`crate::coupling::wetting`]).
+    #[serde(default)]
+    pub extension: Extension,
+}
+
+/// `[coupling.capillary] extension`.
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, serde::Serialize, schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum Extension {
+    /// The liquid fraction.
+    #[default]
+    Fraction,
+    /// The level set of the liquid fraction, cut into the cells by its planes.
+    Distance,
 }
 
 fn default_wetting_tolerance() -> f64 {
@@ -317,6 +364,38 @@ pub(super) fn check(
                     "coupling.capillary.ghost_heights",
                     "needs force = \"csf\" (the ghosts' reaction is a surface-tension force)"
                         .into(),
+                ));
+            }
+        }
+        for (k, b) in c.fixed.iter().enumerate() {
+            let key = |field: &str| format!("coupling.fixed[{k}].{field}");
+            if !(b.radius > 0.0 && b.radius.is_finite()) {
+                return Err(invalid(
+                    0..0,
+                    &key("radius"),
+                    format!("must be a length > 0 (got {})", b.radius),
+                ));
+            }
+            if !b.point.iter().all(|v| v.is_finite()) {
+                return Err(invalid(0..0, &key("point"), "must be finite".into()));
+            }
+            let a = Vec3::from(b.axis);
+            if !(a.iter().all(|v| v.is_finite()) && a.norm() > 0.0) {
+                return Err(invalid(
+                    0..0,
+                    &key("axis"),
+                    "must be a finite non-zero vector".into(),
+                ));
+            }
+            let known = parsed
+                .particles
+                .as_ref()
+                .is_some_and(|p| p.material.iter().any(|m| m.get_ref().name == b.material));
+            if !known {
+                return Err(invalid(
+                    0..0,
+                    &key("material"),
+                    format!("`{}` is not a [[particles.material]]", b.material),
                 ));
             }
         }

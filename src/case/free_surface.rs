@@ -73,6 +73,10 @@ pub struct FreeSurfaceSection {
     /// `[free_surface.meniscus]`: the meniscus a liquid pool makes against a vertical
     /// plate, its height against the exact plate solution of the plate's contact angle.
     pub meniscus: Option<MeniscusSection>,
+    /// `[free_surface.fibre_meniscus]`: the meniscus a liquid pool makes on a vertical
+    /// fixed cylinder (`[[coupling.fixed]]`), its rise beside the fibre against the exact
+    /// axisymmetric Young–Laplace solution of the fibre's contact angle.
+    pub fibre_meniscus: Option<FibreMeniscusSection>,
     /// Verification of the balanced-force discretisation: the force uses this curvature
     /// [1/m] in every cell near the interface instead of the estimate (a static drop then
     /// stays at rest to the solver's tolerance).
@@ -176,6 +180,44 @@ pub struct MeniscusSection {
     pub far: String,
     /// Largest relative error of the height accepted [-] (default 0.03).
     pub tolerance: Option<f64>,
+}
+
+/// `[free_surface.fibre_meniscus]`: the meniscus on a vertical fibre, a fixed cylinder
+/// of `[[coupling.fixed]]` ([`crate::observe::fibre_meniscus`]): the liquid's mean height
+/// in the ring of cells beside the fibre above its mean height beyond `far`, against the
+/// exact meniscus ([`crate::observe::fibre`]) averaged over the same cells, $\theta$ the
+/// fibre material's `contact_angle`. Needs surface tension and gravity along the axis.
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FibreMeniscusSection {
+    /// The fibre: an index into `[[coupling.fixed]]` [-] (default 0), a cylinder parallel
+    /// to gravity.
+    #[serde(default)]
+    pub body: usize,
+    /// The distance from the fibre's axis beyond which the pool's level is measured [m]
+    /// (several capillary lengths).
+    pub far: f64,
+    /// Largest relative error of the rise accepted [-] (default 0.03).
+    pub tolerance: Option<f64>,
+}
+
+/// The settings of `[free_surface.fibre_meniscus]`.
+#[derive(Debug, Clone)]
+pub struct FibreMeniscus {
+    /// A point of the fibre's axis [m].
+    pub point: Vec3,
+    /// The fibre's radius [m].
+    pub radius: f64,
+    /// The fibre's contact angle [rad].
+    pub angle: f64,
+    /// The distance from the axis beyond which the level is measured [m].
+    pub far: f64,
+    /// The capillary length $\ell_c$ [m].
+    pub capillary_length: f64,
+    /// The upward unit vector, $-\mathbf g/|\mathbf g|$ (the axis).
+    pub up: Vec3,
+    /// Largest relative error accepted.
+    pub tolerance: f64,
 }
 
 /// The settings of `[free_surface.meniscus]` (measured in [`crate::observe::plate`]).
@@ -291,6 +333,8 @@ pub struct FreeSurfaceSettings {
     pub bubble: Option<BubbleReference>,
     /// Plate-meniscus analysis.
     pub meniscus: Option<Meniscus>,
+    /// Fibre-meniscus analysis.
+    pub fibre_meniscus: Option<FibreMeniscus>,
 }
 
 /// `[time]` of a kinematic free-surface run.
@@ -734,9 +778,14 @@ fn free_surface_settings(
         None => None,
         Some(m) => Some(meniscus_settings(m, fs, parsed, invalid)?),
     };
+    let fibre_meniscus = match &fs.fibre_meniscus {
+        None => None,
+        Some(m) => Some(fibre_meniscus_settings(m, fs, parsed, invalid)?),
+    };
     Ok(FreeSurfaceSettings {
         bubble,
         meniscus,
+        fibre_meniscus,
         sessile,
         oscillation: fs.oscillation.clone(),
         exact_curvature: fs.exact_curvature,
@@ -822,6 +871,91 @@ fn meniscus_settings(
         angle: angle.to_radians(),
         capillary_length: (sigma / ((rho_l - rho_g) * g.norm())).sqrt(),
         up: -g / g.norm(),
+        tolerance,
+    })
+}
+
+/// `[free_surface.fibre_meniscus]` checked against the case: surface tension, gravity
+/// along the fibre's axis, the fibre in `[[coupling.fixed]]`, its material's angle.
+fn fibre_meniscus_settings(
+    m: &FibreMeniscusSection,
+    fs: &FreeSurfaceSection,
+    parsed: &CaseFile,
+    invalid: &InvalidFn<'_>,
+) -> Result<FibreMeniscus, CaseError> {
+    let key = "free_surface.fibre_meniscus";
+    let Some(sigma) = fs.surface_tension else {
+        return Err(invalid(
+            0..0,
+            key,
+            "needs free_surface.surface_tension".into(),
+        ));
+    };
+    let g = Vec3::from(parsed.flow.as_ref().map_or([0.0; 3], |f| f.gravity));
+    let rho_l = parsed.flow.as_ref().map_or(0.0, |f| *f.density.get_ref());
+    let rho_g = fs.gas.as_ref().map_or(0.0, |g| *g.density.get_ref());
+    if g.norm() == 0.0 || rho_l.partial_cmp(&rho_g) != Some(std::cmp::Ordering::Greater) {
+        return Err(invalid(
+            0..0,
+            key,
+            format!(
+                "needs flow.gravity and a liquid denser than the gas (got |g| = {}, \
+                 rho_l = {rho_l}, rho_g = {rho_g})",
+                g.norm()
+            ),
+        ));
+    }
+    let Some(body) = parsed.coupling.as_ref().and_then(|c| c.fixed.get(m.body)) else {
+        return Err(invalid(
+            0..0,
+            &format!("{key}.body"),
+            format!("{} is not a [[coupling.fixed]] body of the case", m.body),
+        ));
+    };
+    let up = -g / g.norm();
+    let axis = Vec3::from(body.axis);
+    if axis.norm() == 0.0 || axis.normalize().dot(&up).abs() < 1.0 - 1e-9 {
+        return Err(invalid(
+            0..0,
+            &format!("{key}.body"),
+            "the fibre's axis must be parallel to gravity".into(),
+        ));
+    }
+    let angle = parsed
+        .particles
+        .as_ref()
+        .and_then(|p| {
+            p.material
+                .iter()
+                .find(|x| x.get_ref().name == body.material)
+        })
+        .and_then(|x| x.get_ref().contact_angle)
+        .unwrap_or(90.0);
+    if !(m.far > body.radius && m.far.is_finite()) {
+        return Err(invalid(
+            0..0,
+            &format!("{key}.far"),
+            format!(
+                "must be a distance beyond the fibre's radius {} (got {})",
+                body.radius, m.far
+            ),
+        ));
+    }
+    let tolerance = m.tolerance.unwrap_or(0.03);
+    if tolerance.is_nan() || tolerance <= 0.0 {
+        return Err(invalid(
+            0..0,
+            &format!("{key}.tolerance"),
+            format!("must be > 0 (got {tolerance})"),
+        ));
+    }
+    Ok(FibreMeniscus {
+        point: Vec3::from(body.point),
+        radius: body.radius,
+        angle: angle.to_radians(),
+        far: m.far,
+        capillary_length: (sigma / ((rho_l - rho_g) * g.norm())).sqrt(),
+        up,
         tolerance,
     })
 }

@@ -52,8 +52,9 @@ pub mod reference;
 
 pub use boundary::{BoundaryKind, BoundarySection, ContactAngle, ValueSpec};
 pub use coupling::{
-    CapillaryForce, CapillarySection, CouplingReference, CouplingSection, ForcingKind,
-    LubricationSection, WettingModel, DEFAULT_RETRACTION, DEFAULT_VIRTUAL_MASS,
+    CapillaryForce, CapillarySection, CouplingReference, CouplingSection, Extension, FixedSection,
+    FixedShape, ForcingKind, LubricationSection, WettingModel, DEFAULT_RETRACTION,
+    DEFAULT_VIRTUAL_MASS,
 };
 pub use evaporation::{
     ClausiusClapeyron, EvaporationSection, ExactSection, ExactShape, VapourExact, VapourProblem,
@@ -61,9 +62,10 @@ pub use evaporation::{
 };
 pub use flow::{FlowSection, FlowSettings, TimeLimits, TimeScheme, TimeSection};
 pub use free_surface::{
-    BubbleReference, BubbleSection, CurvatureMethod, FreeSurfaceSection, FreeSurfaceSettings,
-    FrontSection, GasSection, KinematicSection, KinematicTime, Meniscus, MeniscusSection,
-    OscillationSection, Sessile, SessileSection, VofTime, DEFAULT_COMPRESSION,
+    BubbleReference, BubbleSection, CurvatureMethod, FibreMeniscus, FibreMeniscusSection,
+    FreeSurfaceSection, FreeSurfaceSettings, FrontSection, GasSection, KinematicSection,
+    KinematicTime, Meniscus, MeniscusSection, OscillationSection, Sessile, SessileSection, VofTime,
+    DEFAULT_COMPRESSION,
 };
 pub use mesh::MeshSection;
 pub use output::{CheckSection, OutputSection, StudySection};

@@ -75,6 +75,9 @@ pub use crate::case::DEFAULT_RETRACTION;
 /// Stiffness $\chi\Delta t/\rho$ of the forcing.
 pub const STIFFNESS: f64 = 1e3;
 
+/// The particle index of a fixed body's forced cell ([`Forcing::add_fixed`]).
+pub const FIXED: u32 = u32::MAX;
+
 /// Which particle forces each cell (buffers reused from step to step); the forcing
 /// itself lives in the flow ([`crate::flow::Flow::body_forcing`]).
 #[derive(Debug, Default)]
@@ -340,18 +343,54 @@ impl Forcing {
         self.particle.push(i as u32);
     }
 
+    /// Adds the owned `cells` inside a fixed body to `b` (after [`build`](Self::build)),
+    /// held at rest with the stiffness of a particle's solid cells; their particle is
+    /// [`FIXED`]. Cells a particle forces already are left to it.
+    pub fn add_fixed(
+        &mut self,
+        b: &mut BodyForcing,
+        cells: &[usize],
+        rho: &dyn Fn(usize) -> f64,
+        dt: f64,
+    ) {
+        if cells.is_empty() {
+            return;
+        }
+        for &c in &b.cells {
+            self.mark[c] = 1;
+        }
+        let sentinel = b.stencil_start.pop().unwrap_or(b.stencil_face.len());
+        for &c in cells {
+            if self.mark[c] != 0 {
+                continue;
+            }
+            b.stencil_start.push(sentinel);
+            b.cells.push(c);
+            b.chi.push(STIFFNESS * rho(c) / dt);
+            b.target.push(Vec3::zeros());
+            self.particle.push(FIXED);
+        }
+        b.stencil_start.push(sentinel);
+        for &c in &b.cells {
+            self.mark[c] = 0;
+        }
+    }
+
     /// Volume of each particle's forced region on this rank (`n` particles; sum over the
     /// ranks for the whole).
     pub fn forced_volume(&self, b: &BodyForcing, mesh: &Mesh, n: usize) -> Vec<f64> {
         let mut v = vec![0.0; n];
         for (k, &c) in b.cells.iter().enumerate() {
-            v[self.particle[k] as usize] += mesh.cell_volume[c];
+            if self.particle[k] != FIXED {
+                v[self.particle[k] as usize] += mesh.cell_volume[c];
+            }
         }
         v
     }
 
     /// (cell, particle, target velocity) of every forced cell of `b` with the neighbour
-    /// velocities `u` (for the correction step and the force).
+    /// velocities `u` (for the correction step and the force; a fixed body's cells have
+    /// the particle [`FIXED`]).
     pub fn targets(&self, b: &BodyForcing, mesh: &Mesh, u: &[Vec3]) -> Vec<(usize, u32, Vec3)> {
         b.cells
             .iter()

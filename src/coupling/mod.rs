@@ -27,6 +27,7 @@
 //! (~ μ 4πR²/h): case 1 at 10 cells per diameter grew ×2.2 per step at 0.25 and at 0.2
 //! of it, and was smooth at 0.1.
 
+pub mod body;
 pub mod contact_line;
 pub mod forcing;
 pub mod immersion;
@@ -101,6 +102,10 @@ pub struct ResolvedCoupling {
     /// `[coupling.capillary]`: the liquid fraction extended into the particles with their
     /// contact angle, and the capillary force ([`wetting`]).
     pub wetting: Option<Wetting>,
+    /// `[[coupling.fixed]]`: the fixed bodies ([`body`]) and the owned cells they cover
+    /// (cell, solid fraction, body).
+    bodies: Vec<body::FixedBody>,
+    body_cover: Vec<(usize, f64, u32)>,
 }
 
 /// Mean edge $V^{1/3}$ of the cells whose centres lie inside the particles at the start:
@@ -203,6 +208,29 @@ impl ResolvedCoupling {
                 crate::log0!(rank, "meniscus: WARNING: {w}");
             }
         }
+        let materials = case.file.particles.as_ref().map(|p| &p.material[..]);
+        let bodies: Vec<body::FixedBody> = settings
+            .fixed
+            .iter()
+            .map(|b| {
+                let angle = materials
+                    .and_then(|m| m.iter().find(|m| m.get_ref().name == b.material))
+                    .and_then(|m| m.get_ref().contact_angle);
+                body::FixedBody::from_section(b, angle)
+            })
+            .collect();
+        let body_cover = body::cover(mesh, &index, &bodies);
+        for (j, b) in settings.fixed.iter().enumerate() {
+            crate::log0!(
+                rank,
+                "meniscus: fixed body {j}: {:?} of radius {} through {:?} along {:?}, material `{}`",
+                b.shape,
+                b.radius,
+                b.point,
+                b.axis,
+                b.material
+            );
+        }
         let mut coupling = ResolvedCoupling {
             forcing: Forcing::new(settings.retraction),
             settings,
@@ -216,6 +244,8 @@ impl ResolvedCoupling {
             stats: CouplingStats::default(),
             immersion: None,
             wetting: Wetting::from_case(case, rank),
+            bodies,
+            body_cover,
         };
         coupling.update_void_fraction(mesh, dem)?;
         Ok(Some(coupling))
@@ -250,7 +280,7 @@ impl ResolvedCoupling {
         // [capillary] The interface continued inside at each particle's contact angle,
         // from the last step's (Eqs. 19-33).
         if let Some(w) = self.wetting.as_mut() {
-            w.extend(mesh, &mut fs.alpha, &self.vf, dem);
+            w.extend(mesh, &mut fs.alpha, &self.vf, &dem.particles, &self.bodies);
         }
         Some(report)
     }
@@ -260,7 +290,7 @@ impl ResolvedCoupling {
     pub fn contact_solids(&self, dem: &Dem) -> Vec<crate::interface::embedded::Solid> {
         self.wetting
             .as_ref()
-            .map_or_else(Vec::new, |w| w.solids(dem))
+            .map_or_else(Vec::new, |w| w.solids(dem, &self.bodies))
     }
 
     /// With `[coupling.capillary]`, after the surface-tension force of the step is set:
@@ -361,6 +391,16 @@ impl ResolvedCoupling {
             &free_fluid,
             dt,
         );
+        // The fixed bodies' cells inside them, held at rest.
+        let inside: Vec<usize> = self
+            .body_cover
+            .iter()
+            .filter(|&&(c, _, j)| {
+                self.bodies[j as usize].shape.distance(&mesh.cell_centre[c]) < 0.0
+            })
+            .map(|&(c, _, _)| c)
+            .collect();
+        self.forcing.add_fixed(&mut b, &inside, &rho, dt);
         flow.body_forcing = Some(b);
     }
 
@@ -537,7 +577,10 @@ impl ResolvedCoupling {
         let mut local = vec![0.0; n];
         if let Some(b) = flow.body_forcing.as_ref() {
             for (k, &c) in b.cells.iter().enumerate() {
-                local[self.forcing.particle[k] as usize] += flow.density(c) * mesh.cell_volume[c];
+                let i = self.forcing.particle[k];
+                if i != forcing::FIXED {
+                    local[i as usize] += flow.density(c) * mesh.cell_volume[c];
+                }
             }
         }
         let mut total = vec![0.0; n];
@@ -557,6 +600,7 @@ impl ResolvedCoupling {
             &mut self.vf,
         )
         .map_err(|e| CouplingError::Input(format!("void fraction: {e}")))?;
+        self.vf.add_bodies(&self.body_cover);
         self.vf.exchange_ghosts(mesh);
         Ok(())
     }

@@ -132,8 +132,13 @@ impl Projection {
             for c in 0..n {
                 let a = vf.solid[c];
                 let owner = vf.owner_particle[c];
-                if a > 0.0 && owner != u32::MAX {
-                    let target = rigid(owner as usize, &mesh.cell_centre[c]);
+                if a > 0.0 && (owner != u32::MAX || vf.owner_body[c] != u32::MAX) {
+                    // A fixed body's cell: at rest.
+                    let target = if owner != u32::MAX {
+                        rigid(owner as usize, &mesh.cell_centre[c])
+                    } else {
+                        Vec3::zeros()
+                    };
                     du[c] = a * (target - flow.u.values[c]);
                     if c < mesh.n_owned {
                         covered += 1;
@@ -364,6 +369,9 @@ pub fn forced_cell_forces(
     let g = Vec3::from(flow.settings.gravity);
     let mut acc = vec![0.0; 6 * np];
     for &(c, i, _) in forced {
+        if i == super::forcing::FIXED {
+            continue;
+        }
         let i = i as usize;
         let (grad_p, lap_u) = cell_terms(mesh, flow, c);
         let f = mesh.cell_volume[c] * (-grad_p + rho * g + mu * lap_u);
@@ -401,6 +409,9 @@ fn mixture_forced_cell_forces(
     let np = centres.len();
     let mut acc = vec![0.0; 6 * np];
     for &(c, i, _) in forced {
+        if i == super::forcing::FIXED {
+            continue;
+        }
         let i = i as usize;
         let f = mesh.cell_volume[c] * (fd[c] + mixture_viscous(mesh, flow, c));
         let m = (mesh.cell_centre[c] - centres[i]).cross(&f);

@@ -98,7 +98,9 @@
 //!   the particles that cross) comes later.
 //! - The parts of a sphere outside the mesh are not counted (the solid volume is that of
 //!   sphere ∩ mesh).
-//! - Spheres only (the signed distance above); other shapes need their own $d_p$.
+//! - Moving particles are spheres (the signed distance above); the fixed bodies of
+//!   [`super::body`] (cylinders) use the same integral with their own distance
+//!   ([`cell_fraction`]) and are added by [`VoidFraction::add_bodies`].
 
 use parry3d_f64::bounding_volume::Aabb;
 use parry3d_f64::math::Vector as PVec;
@@ -272,6 +274,9 @@ pub struct VoidFraction {
     /// Index (into the particle lists) of the particle covering the largest part of the
     /// cell, [`NO_PARTICLE`] (`u32::MAX`) if none.
     pub owner_particle: Vec<u32>,
+    /// Index of the fixed body ([`super::body`]) covering the cell, [`NO_PARTICLE`] if
+    /// none (set by [`add_bodies`](Self::add_bodies)).
+    pub owner_body: Vec<u32>,
     /// (particle, cell) pairs returned by the index in the last call: the work done.
     pub cells_visited: usize,
     /// Owned cells with $\alpha_s > 0$ in the last call, in order of first contribution.
@@ -301,12 +306,14 @@ impl VoidFraction {
         let fits = self.eps.len() == n
             && self.solid.len() == n
             && self.owner_particle.len() == n
+            && self.owner_body.len() == n
             && self.best.len() == n;
         if fits {
             for &c in &self.touched {
                 self.eps[c] = 1.0;
                 self.solid[c] = 0.0;
                 self.owner_particle[c] = NO_PARTICLE;
+                self.owner_body[c] = NO_PARTICLE;
                 self.best[c] = 0.0;
             }
         } else {
@@ -316,6 +323,8 @@ impl VoidFraction {
             self.solid.resize(n, 0.0);
             self.owner_particle.clear();
             self.owner_particle.resize(n, NO_PARTICLE);
+            self.owner_body.clear();
+            self.owner_body.resize(n, NO_PARTICLE);
             self.best.clear();
             self.best.resize(n, 0.0);
         }
@@ -323,7 +332,23 @@ impl VoidFraction {
         self.cells_visited = 0;
     }
 
-    /// Fills the ghost entries of `eps`, `solid` and `owner_particle` from their owning
+    /// Adds the fixed bodies' cover ([`super::body::cover`]: cell, solid fraction, body)
+    /// to the last call's particles: $\alpha_s = \min(1, \alpha_s + \alpha_{s,body})$; the cells
+    /// keep their particle owner. Before [`exchange_ghosts`](Self::exchange_ghosts).
+    pub fn add_bodies(&mut self, cover: &[(usize, f64, u32)]) {
+        for &(c, fraction, j) in cover {
+            if self.best[c] == 0.0 {
+                self.touched.push(c);
+                self.best[c] = f64::MIN_POSITIVE;
+            }
+            let s = (self.solid[c] + fraction).min(1.0);
+            self.solid[c] = s;
+            self.eps[c] = 1.0 - s;
+            self.owner_body[c] = j;
+        }
+    }
+
+    /// Fills the ghost entries of `eps`, `solid`, `owner_particle` and `owner_body` from their owning
     /// ranks. Collective over the mesh communicator; costs O(halo). The particle indices
     /// received refer to the *owning* rank's particle lists (the same as this rank's only
     /// if every rank is given the same list).
@@ -334,19 +359,21 @@ impl VoidFraction {
             n,
             "exchange_ghosts: buffers sized for another mesh"
         );
-        self.exchange.resize(3 * n, 0.0);
+        self.exchange.resize(4 * n, 0.0);
         for peer in &mesh.halo.peers {
             for &c in &peer.send {
-                self.exchange[3 * c] = self.eps[c];
-                self.exchange[3 * c + 1] = self.solid[c];
-                self.exchange[3 * c + 2] = f64::from(self.owner_particle[c]);
+                self.exchange[4 * c] = self.eps[c];
+                self.exchange[4 * c + 1] = self.solid[c];
+                self.exchange[4 * c + 2] = f64::from(self.owner_particle[c]);
+                self.exchange[4 * c + 3] = f64::from(self.owner_body[c]);
             }
         }
-        mesh.exchange(&mut self.exchange, 3);
+        mesh.exchange(&mut self.exchange, 4);
         for c in mesh.n_owned..n {
-            self.eps[c] = self.exchange[3 * c];
-            self.solid[c] = self.exchange[3 * c + 1];
-            self.owner_particle[c] = self.exchange[3 * c + 2] as u32;
+            self.eps[c] = self.exchange[4 * c];
+            self.solid[c] = self.exchange[4 * c + 1];
+            self.owner_particle[c] = self.exchange[4 * c + 2] as u32;
+            self.owner_body[c] = self.exchange[4 * c + 3] as u32;
         }
     }
 }
@@ -382,9 +409,8 @@ fn classify(lo: &Vec3, hi: &Vec3, x: &Vec3, r: f64) -> Cover {
 }
 
 /// Solid volume and tetrahedral volume $(\sum_T V_T \phi_T, \sum_T V_T)$ of owned cell
-/// `c` for the sphere `(x, r)` (see the module notes).
-fn cell_solid_volume(mesh: &Mesh, c: usize, x: &Vec3, r: f64) -> (f64, f64) {
-    let dist = |p: &Vec3| (p - x).norm() - r;
+/// `c` for the signed distance `dist` (see the module notes).
+fn cell_solid_volume(mesh: &Mesh, c: usize, dist: &dyn Fn(&Vec3) -> f64) -> (f64, f64) {
     let centre = mesh.cell_centre[c];
     let d_centre = dist(&centre);
     let mut solid = 0.0;
@@ -409,17 +435,24 @@ fn cell_solid_volume(mesh: &Mesh, c: usize, x: &Vec3, r: f64) -> (f64, f64) {
     (solid, total)
 }
 
-/// Solid fraction of owned cell `c` for the sphere `(x, r)`, in `[0, 1]`.
-fn cell_solid_fraction(mesh: &Mesh, c: usize, x: &Vec3, r: f64) -> f64 {
-    let (solid, total) = cell_solid_volume(mesh, c, x, r);
+/// Solid fraction of owned cell `c` for the solid `dist < 0` (a signed distance, or any
+/// function whose linear interpolant on the cell's tetrahedra stands for it), in
+/// `[0, 1]`: the sphere's construction of the module notes with another distance.
+pub fn cell_fraction(mesh: &Mesh, c: usize, dist: &dyn Fn(&Vec3) -> f64) -> f64 {
+    let (solid, total) = cell_solid_volume(mesh, c, dist);
     if total > 0.0 {
         (solid / total).clamp(0.0, 1.0)
-    } else if (mesh.cell_centre[c] - x).norm() < r {
+    } else if dist(&mesh.cell_centre[c]) < 0.0 {
         // A degenerate cell (the mesh reader rejects inverted ones): by its centre.
         1.0
     } else {
         0.0
     }
+}
+
+/// Solid fraction of owned cell `c` for the sphere `(x, r)`, in `[0, 1]`.
+fn cell_solid_fraction(mesh: &Mesh, c: usize, x: &Vec3, r: f64) -> f64 {
+    cell_fraction(mesh, c, &|p: &Vec3| (p - x).norm() - r)
 }
 
 /// Void and solid fractions of every owned cell of `mesh` for the spheres with the given
@@ -706,7 +739,7 @@ pub(crate) mod tests {
         ] {
             let m = read(name, s.world());
             for c in 0..m.n_owned {
-                let (solid, total) = cell_solid_volume(&m, c, &far, 1.0);
+                let (solid, total) = cell_solid_volume(&m, c, &|p: &Vec3| (p - far).norm() - 1.0);
                 assert_eq!(solid, 0.0);
                 let rel = (total - m.cell_volume[c]).abs() / m.cell_volume[c];
                 assert!(
@@ -715,7 +748,8 @@ pub(crate) mod tests {
                     m.cell_volume[c]
                 );
                 // A sphere around the whole domain covers every cell exactly.
-                let (solid, total) = cell_solid_volume(&m, c, &far, 1000.0);
+                let (solid, total) =
+                    cell_solid_volume(&m, c, &|p: &Vec3| (p - far).norm() - 1000.0);
                 assert_eq!(solid, total, "{name}: cell {c}");
             }
         }
@@ -726,7 +760,7 @@ pub(crate) mod tests {
         let m = Mesh::read_periodic(&path("periodic_box_4.msh"), s.world(), &pairs).unwrap();
         let index = CellIndex::new(&m);
         for c in 0..m.n_owned {
-            let (_, total) = cell_solid_volume(&m, c, &far, 1.0);
+            let (_, total) = cell_solid_volume(&m, c, &|p: &Vec3| (p - far).norm() - 1.0);
             assert!(
                 (total - m.cell_volume[c]).abs() < 1e-13,
                 "periodic cell {c}"

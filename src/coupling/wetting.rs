@@ -52,6 +52,27 @@
 //!   partition. Information crosses a cell per pseudo-step: a particle of $n$ cells per
 //!   radius needs about $n$ steps from a flat start; from the last step's field, fewer.
 //!
+//! **What is extended (`extension`).** The paper extends $\alpha$ itself (`fraction`,
+//! the default). The first-order upwind transport smears a step: a flat interface
+//! meeting a fibre of 4 cells per radius at 60° leaves columns inside with 10 cut cells
+//! (15 at 8 cells per radius), so the height functions' columns through the solid are
+//! not whole and the fluid's cells beside it fall back to a flat curvature: the fibre's
+//! meniscus rose to 9 % of its height. With `distance` the level set of $\alpha$
+//! ([`crate::interface::level_set`], a distance within a couple of cells of the
+//! interface) is extended by the same equation, which keeps a linear field exactly (for
+//! it the upwind sum is $h^3\,\mathbf w\cdot\nabla\psi$), and each cell of the true
+//! particle domain is then cut by the plane of the extended distance
+//! ($\psi_c + \nabla\psi_c\cdot(\mathbf x - \mathbf x_c) > 0$, exactly, from the cell's
+//! tetrahedra): at most 2 cut cells per column, and the fibre's meniscus rose to 67 %
+//! of its height, with the ghost heights below to within 1 % of it. The virtual
+//! interface's slope is that of the first-order transport either way (24 % low at 4
+//! cells per radius, 10 % at 8, for the fibre's cone at 60°). Not yet the default: the
+//! spheres' validation rows were measured with the fraction.
+//!
+//! **Fixed bodies** ([`super::body`]) are extended as the particles are, with their
+//! exact inward normal and their material's angle, and seen by the ghost heights as
+//! cylinders; they take no capillary load.
+//!
 //! **Volume (Eqs. 28–33).** The extension changes the fluid's liquid volume
 //! $V = \sum\epsilon_f\alpha V_c$ (Eq. 28–29) through the cells with $0 < \epsilon_f < 0.5$; the change is
 //! taken back from the fluid's interface cells by [`super::immersion::give_back`], exactly
@@ -117,15 +138,24 @@
 //!
 //! Periodic images of a particle are not extended (as in [`super::void_fraction`]).
 
+use super::body::{FixedBody, Shape};
 use super::contact_line::{self, Icosphere};
 use super::immersion::{fluid_liquid_volume, give_back};
 use super::void_fraction::{CellIndex, VoidFraction};
-use crate::case::{CapillaryForce, CapillarySection, Case, WettingModel};
+use crate::case::{CapillaryForce, CapillarySection, Case, Extension, WettingModel};
+use crate::discretisation::fvc::LeastSquares;
 use crate::fields::ScalarField;
 use crate::flow::Flow;
 use crate::interface::embedded::Solid;
+use crate::interface::init::cell_tetrahedra;
+use crate::interface::level_set::LevelSet;
+use crate::interface::plic::cut_volume;
 use crate::mesh::{Mesh, Vec3};
-use crate::particles::dem::Dem;
+use crate::particles::dem::{Dem, ParticleSet};
+
+/// A cell of the extension: the cell, its solid's inward normal (`None`: left as it is)
+/// and the solid's $(\cos\theta, \sin\theta)$.
+type Wetted = (usize, Option<Vec3>, (f64, f64));
 
 /// The share of the largest monotone pseudo-time step taken.
 const COURANT: f64 = 0.9;
@@ -168,6 +198,9 @@ pub struct Wetting {
     pub line_length: Vec<f64>,
     /// The tessellations the contact lines are traced on, one per level used.
     spheres: Vec<Icosphere>,
+    /// With `extension = "distance"`: the level set of the liquid fraction and its
+    /// gradient, built at the first extension.
+    level_set: Option<(LevelSet, LeastSquares)>,
 }
 
 /// Figures of the extension over a run.
@@ -228,6 +261,22 @@ pub fn velocity(model: WettingModel, n_s: Vec3, grad: Vec3, eps_s: f64, angle: (
                 .unwrap_or(n_s)
         }
     }
+}
+
+/// The liquid fraction of owned cell `c` below the plane of the distance `psi`
+/// (positive in the liquid) through it: $\psi_c + \nabla\psi_c\cdot(\mathbf x - \mathbf x_c) > 0$,
+/// cut exactly from the cell's tetrahedra; by the sign of $\psi_c$ where the gradient
+/// vanishes.
+fn plane_fraction(mesh: &Mesh, psi: &ScalarField, c: usize) -> f64 {
+    let g = gradient(mesh, psi, c);
+    let p = psi.values[c];
+    let Some(n) = (-g).try_normalize(1e-12) else {
+        return if p > 0.0 { 1.0 } else { 0.0 };
+    };
+    let x = mesh.cell_centre[c];
+    let offset = n.dot(&x) + p / g.norm();
+    let tets = cell_tetrahedra(mesh, c);
+    (cut_volume(&tets, &n, offset) / mesh.cell_volume[c]).clamp(0.0, 1.0)
 }
 
 /// Gauss gradient of `alpha` (linear interpolation, boundary values on boundary faces) in
@@ -300,47 +349,77 @@ impl Wetting {
             dt_limit: None,
             line_length: Vec::new(),
             spheres: Vec::new(),
+            level_set: None,
         })
     }
 
-    /// The particles the interface meets at their contact angle, for the curvature's
-    /// height functions ([`crate::interface::embedded::Solid`]): every particle, when some
-    /// touched the interface at the last extension; none otherwise.
-    pub fn solids(&self, dem: &Dem) -> Vec<Solid> {
+    /// The particles and fixed bodies the interface meets at their contact angle, for
+    /// the curvature's height functions ([`crate::interface::embedded::Solid`]): all of
+    /// them, when some touched the interface at the last extension; none otherwise.
+    pub fn solids(&self, dem: &Dem, bodies: &[FixedBody]) -> Vec<Solid> {
         if !self.active || !self.settings.ghost_heights {
             return Vec::new();
         }
         let p = &dem.particles;
-        (0..p.x.len())
-            .map(|i| Solid {
-                centre: p.x[i],
-                radius: p.radius[i],
-                cos_theta: self.angle[p.material[i] as usize].0,
-            })
-            .collect()
+        let particles = (0..p.x.len()).map(|i| Solid {
+            centre: p.x[i],
+            radius: p.radius[i],
+            cos_theta: self.angle[p.material[i] as usize].0,
+            axis: None,
+        });
+        let fixed = bodies.iter().map(|b| match b.shape {
+            Shape::Cylinder {
+                point,
+                axis,
+                radius,
+            } => Solid {
+                centre: point,
+                radius,
+                cos_theta: b.angle.0,
+                axis: Some(axis),
+            },
+        });
+        particles.chain(fixed).collect()
     }
 
-    /// Extends `alpha` into the particles (module doc) and puts back the fluid's liquid
-    /// volume; `vf` is the void fraction of the current positions. Collective.
+    /// Extends `alpha` into the particles `p` and the fixed `bodies` (module doc) and puts
+    /// back the fluid's liquid volume; `vf` is the void fraction of the current positions
+    /// and the bodies. Collective.
     pub fn extend(
         &mut self,
         mesh: &Mesh,
         alpha: &mut ScalarField,
         vf: &VoidFraction,
-        dem: &Dem,
+        p: &ParticleSet,
+        bodies: &[FixedBody],
     ) -> WettingReport {
         let eps = &vf.eps;
-        // The owned cells of the extension (every cell the particle touches) and their
-        // particle.
-        let cells: Vec<(usize, usize)> = vf
+        // The owned cells of the extension (every cell a particle or a fixed body
+        // touches), each with its solid's inward normal (none at a sphere's centre or on
+        // a cylinder's axis: left as it is) and contact angle; a particle's before a
+        // body's.
+        let cells: Vec<Wetted> = vf
             .touched()
             .iter()
-            .filter(|&&c| c < mesh.n_owned && eps[c] < 1.0 && vf.owner_particle[c] != u32::MAX)
-            .map(|&c| (c, vf.owner_particle[c] as usize))
+            .filter(|&&c| c < mesh.n_owned && eps[c] < 1.0)
+            .filter_map(|&c| {
+                let x = mesh.cell_centre[c];
+                let (i, j) = (vf.owner_particle[c], vf.owner_body[c]);
+                if i != u32::MAX {
+                    let i = i as usize;
+                    let n_s = (p.x[i] - x).try_normalize(1e-9 * p.radius[i]);
+                    Some((c, n_s, self.angle[p.material[i] as usize]))
+                } else if j != u32::MAX {
+                    let b = &bodies[j as usize];
+                    Some((c, b.shape.inward_normal(&x), b.angle))
+                } else {
+                    None
+                }
+            })
             .collect();
         mesh.exchange(&mut alpha.values, 1);
         // No particle near the interface: nothing to extend, no capillary load.
-        let near = cells.iter().any(|&(c, _)| {
+        let near = cells.iter().any(|&(c, _, _)| {
             let a = alpha.values[c];
             (a > 0.0 && a < 1.0)
                 || mesh.faces_of(c).iter().any(|&f| {
@@ -357,14 +436,35 @@ impl Wetting {
         let before = fluid_liquid_volume(mesh, alpha, eps);
         let kept: Vec<(usize, f64)> = cells
             .iter()
-            .filter(|&&(c, _)| eps[c] >= 0.5)
-            .map(|&(c, _)| (c, alpha.values[c]))
+            .filter(|&&(c, _, _)| eps[c] >= 0.5)
+            .map(|&(c, _, _)| (c, alpha.values[c]))
             .collect();
         self.next.resize(cells.len(), 0.0);
         self.term.resize(mesh.n_local(), 0.0);
         let mut report = WettingReport::default();
         let tol = self.settings.tolerance;
-        (report.iterations, report.change) = self.march(mesh, alpha, &cells, eps, dem, tol);
+        match self.settings.extension {
+            Extension::Fraction => {
+                (report.iterations, report.change) =
+                    self.march(mesh, alpha, &cells, eps, tol, true);
+            }
+            Extension::Distance => {
+                let (ls, lsq) = self.level_set.get_or_insert_with(|| {
+                    (
+                        LevelSet::new(mesh),
+                        LeastSquares::new(mesh).expect("the mesh's least-squares gradient"),
+                    )
+                });
+                let mut psi = ls.build(mesh, lsq, &alpha.values);
+                (report.iterations, report.change) =
+                    self.march(mesh, &mut psi, &cells, eps, tol, false);
+                for &(c, _, _) in &cells {
+                    if eps[c] < 0.5 {
+                        alpha.values[c] = plane_fraction(mesh, &psi, c);
+                    }
+                }
+            }
+        }
         for &(c, a) in &kept {
             alpha.values[c] = a;
         }
@@ -400,29 +500,26 @@ impl Wetting {
         &mut self,
         mesh: &Mesh,
         field: &mut ScalarField,
-        cells: &[(usize, usize)],
+        cells: &[Wetted],
         eps: &[f64],
-        dem: &Dem,
         tolerance: f64,
+        bounded: bool,
     ) -> (u32, f64) {
         use mpi::collective::SystemOperation;
         use mpi::traits::CommunicatorCollectives;
-        let p = &dem.particles;
         let inside = |c: usize| eps[c] < 1.0;
         let mut done = (0, 0.0);
         for it in 1..=self.settings.max_iterations {
             // The upwind advective term and the local pseudo-time step.
             let mut steps = std::mem::take(&mut self.steps);
             steps.clear();
-            for &(c, i) in cells {
-                let to_centre = p.x[i] - mesh.cell_centre[c];
-                let Some(n_s) = to_centre.try_normalize(1e-9 * p.radius[i]) else {
+            for &(c, n_s, angle) in cells {
+                let Some(n_s) = n_s else {
                     steps.push(0.0);
                     self.term[c] = 0.0;
                     continue;
                 };
                 let grad = gradient(mesh, field, c);
-                let angle = self.angle[p.material[i] as usize];
                 let w = velocity(self.settings.model, n_s, grad, 1.0 - eps[c], angle);
                 let (mut inflow, mut sum) = (0.0, 0.0);
                 let a_c = field.values[c];
@@ -457,7 +554,7 @@ impl Wetting {
                 mesh.exchange(&mut self.term, 1);
                 let filtered: Vec<f64> = cells
                     .iter()
-                    .map(|&(c, _)| {
+                    .map(|&(c, _, _)| {
                         let (mut num, mut den) = (0.0, 0.0);
                         for &f in mesh.faces_of(c) {
                             let s = mesh.face_area[f].norm();
@@ -478,19 +575,25 @@ impl Wetting {
                         num / den
                     })
                     .collect();
-                for (&(c, _), t) in cells.iter().zip(filtered) {
+                for (&(c, _, _), t) in cells.iter().zip(filtered) {
                     self.term[c] = t;
                 }
             }
             let mut change = 0.0f64;
-            for (k, &(c, _)) in cells.iter().enumerate() {
-                // Eq. 27: the bound (a no-op without the filter).
-                let a = (field.values[c] - steps[k] * self.term[c]).clamp(0.0, 1.0);
-                change = change.max((a - field.values[c]).abs());
+            for (k, &(c, _, _)) in cells.iter().enumerate() {
+                // Eq. 27: the bound (a no-op without the filter); a distance is
+                // unbounded and its change measured in cell sizes.
+                let a = field.values[c] - steps[k] * self.term[c];
+                let (a, scale) = if bounded {
+                    (a.clamp(0.0, 1.0), 1.0)
+                } else {
+                    (a, mesh.cell_volume[c].cbrt())
+                };
+                change = change.max((a - field.values[c]).abs() / scale);
                 self.next[k] = a;
             }
             self.steps = steps;
-            for (k, &(c, _)) in cells.iter().enumerate() {
+            for (k, &(c, _, _)) in cells.iter().enumerate() {
                 field.values[c] = self.next[k];
             }
             mesh.exchange(&mut field.values, 1);
@@ -726,6 +829,128 @@ mod tests {
                 assert!(velocity(model, n_s, off, 0.8, angle).dot(&off).abs() > 1e-3);
             }
         }
+    }
+
+    /// A flat interface meeting a vertical fibre (a fixed cylinder) at 60 degrees: the
+    /// virtual interface inside is a cone of slope cot(60 deg) (Model B's steady state).
+    /// Extended as a distance it is sharp: no column inside the fibre has more than two
+    /// cut cells (the height functions' columns through the fibre are whole), where the
+    /// fraction's upwind transport smears it over more. The cone's slope is that of the
+    /// first-order transport with both: 24 % low at 4 cells per radius, 10 % at 8 (the
+    /// cone starts where the pure fluid cells end, about half a cell beyond the surface).
+    /// The fluid's liquid volume is kept to round-off by both.
+    #[test]
+    fn a_fibre_extends_the_interface_at_its_angle() {
+        use crate::coupling::body::{cover, FixedBody, Shape};
+        use crate::coupling::void_fraction::tests::gmsh_mesh;
+        use crate::fields::BoundaryCondition;
+        let s = crate::linalg::test_session();
+        let (axis_at, b) = (Vec3::new(0.5, 0.5, 0.0), 0.25);
+        let theta = 60f64.to_radians();
+        let slope = 1.0 / theta.tan();
+        let body = FixedBody {
+            shape: Shape::Cylinder {
+                point: axis_at,
+                axis: Vec3::z(),
+                radius: b,
+            },
+            angle: (theta.cos(), theta.sin()),
+        };
+        // (cells per radius, extension, most cut cells in a column, slope's error).
+        let mut results = Vec::new();
+        for n in [16, 32] {
+            let Some(m) = gmsh_mesh("hex_box.geo", n, s.world()) else {
+                return;
+            };
+            let h = 1.0 / n as f64;
+            let index = CellIndex::new(&m);
+            let mut vf = VoidFraction::new(&m);
+            crate::coupling::void_fraction::void_fraction(&m, &index, &[], &[], &mut vf).unwrap();
+            vf.add_bodies(&cover(&m, &index, &[body]));
+            vf.exchange_ghosts(&m);
+            let level = 0.4 + 0.3 * h;
+            for extension in [Extension::Distance, Extension::Fraction] {
+                let bcs = vec![BoundaryCondition::ZeroGradient; m.patches.len()];
+                let mut alpha = ScalarField::new("alpha", &m, bcs);
+                for (c, a) in alpha.values.iter_mut().enumerate() {
+                    *a = ((level - m.cell_centre[c].z) / h + 0.5).clamp(0.0, 1.0);
+                }
+                alpha.update_boundary(&m);
+                let mut w = Wetting {
+                    settings: CapillarySection {
+                        model: WettingModel::B,
+                        force: CapillaryForce::Csf,
+                        filter_passes: 0,
+                        tolerance: 1e-8,
+                        max_iterations: 2000,
+                        ghost_heights: false,
+                        extension,
+                    },
+                    angle: Vec::new(),
+                    sigma: 1.0,
+                    next: Vec::new(),
+                    steps: Vec::new(),
+                    term: Vec::new(),
+                    jump: Vec::new(),
+                    active: false,
+                    stats: WettingStats::default(),
+                    force: Vec::new(),
+                    dt_limit: None,
+                    line_length: Vec::new(),
+                    spheres: Vec::new(),
+                    level_set: None,
+                };
+                let report = w.extend(&m, &mut alpha, &vf, &ParticleSet::default(), &[body]);
+                assert!(report.volume_error < 1e-12, "{extension:?}: {report:?}");
+                assert!(report.change <= 1e-8, "{extension:?}: {report:?}");
+                // The columns inside the fibre (owned cells with eps_f < 0.5), by their
+                // footprint: their liquid height and their cut cells.
+                let mut columns: std::collections::BTreeMap<(i64, i64), (f64, f64, usize)> =
+                    Default::default();
+                for c in 0..m.n_owned {
+                    if vf.eps[c] < 0.5 {
+                        let x = m.cell_centre[c];
+                        let key = ((x.x / h).floor() as i64, (x.y / h).floor() as i64);
+                        let a = alpha.values[c];
+                        let e = columns.entry(key).or_insert((f64::INFINITY, 0.0, 0));
+                        e.0 = e.0.min(x.z - 0.5 * h);
+                        e.1 += h * a;
+                        e.2 += usize::from(a > 1e-3 && a < 1.0 - 1e-3);
+                    }
+                }
+                let mut fit = [0.0f64; 5];
+                let mut cut = 0usize;
+                for (key, &(z0, liquid, n_cut)) in &columns {
+                    cut = cut.max(n_cut);
+                    let centre = Vec3::new((key.0 as f64 + 0.5) * h, (key.1 as f64 + 0.5) * h, 0.0);
+                    let r = (centre - axis_at).norm();
+                    if r < b - h {
+                        let height = z0 + liquid;
+                        for (k, v) in [1.0, r, r * r, height, r * height].into_iter().enumerate() {
+                            fit[k] += v;
+                        }
+                    }
+                }
+                let cut = m.max(cut as f64) as usize;
+                let f: Vec<f64> = fit.iter().map(|&v| m.sum(v)).collect();
+                // Least squares height = a + k r: the slope -k.
+                let k = (f[0] * f[4] - f[1] * f[3]) / (f[0] * f[2] - f[1] * f[1]);
+                let error = (-k - slope) / slope;
+                eprintln!(
+                    "{} cells per radius, {extension:?}: at most {cut} cut cells per column, slope {:.4} against {slope:.4}",
+                    n / 4,
+                    -k
+                );
+                results.push((n / 4, extension, cut, error));
+            }
+        }
+        let (d4, f4, d8) = (results[0], results[1], results[2]);
+        assert!(d4.2 <= 2 && d8.2 <= 2, "distance: sharp ({results:?})");
+        assert!(f4.2 > 2, "fraction: smeared ({results:?})");
+        assert!(
+            d4.3.abs() < 0.3 && d8.3.abs() < 0.6 * d4.3.abs(),
+            "{results:?}"
+        );
     }
 
     /// The traced contact line has the line's length: a sphere of 4 cells per radius

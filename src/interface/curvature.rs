@@ -216,9 +216,7 @@ impl Curvature {
                 if let Some(w) = without.as_mut() {
                     // A hanging neighbour may be twice the cell's size.
                     let reach = 2.0 * REACH * mesh.cell_volume[c].cbrt();
-                    let near = solids
-                        .iter()
-                        .any(|s| (at - s.centre).norm() - s.radius < reach);
+                    let near = solids.iter().any(|s| s.distance(&at) < reach);
                     w[c] = if near { k(&[]) } else { kappa[c] };
                 }
             }
@@ -785,6 +783,7 @@ mod solid_tests {
             centre: Vec3::new(0.3, 0.45, 0.55),
             radius: 0.1,
             cos_theta: 0.5,
+            axis: None,
         };
         let (with, plain) = curvature.curvatures(&m, &alpha, &[solid], true);
         let plain = plain.unwrap();

@@ -9,16 +9,40 @@ use crate::mesh::Vec3;
 /// Most fixed-point passes of an embedded ghost ([`embedded_ghost`]).
 const PASSES: usize = 20;
 
-/// A solid inside the mesh that the interface meets at a contact angle (a resolved
-/// particle): a sphere.
+/// A solid inside the mesh that the interface meets at a contact angle: a sphere (a
+/// resolved particle) or an infinite cylinder (a fixed fibre).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Solid {
-    /// Centre [m].
+    /// Centre [m] (a point of a cylinder's axis).
     pub centre: Vec3,
     /// Radius [m].
     pub radius: f64,
     /// $\cos\theta$ of the contact angle, measured in the liquid.
     pub cos_theta: f64,
+    /// A cylinder's unit axis; `None`: a sphere.
+    pub axis: Option<Vec3>,
+}
+
+impl Solid {
+    /// The offset of `x` from the centre (a sphere) or from the axis (a cylinder).
+    fn radial(&self, x: &Vec3) -> Vec3 {
+        let d = x - self.centre;
+        match self.axis {
+            None => d,
+            Some(a) => d - d.dot(&a) * a,
+        }
+    }
+
+    /// The signed distance of `x` to the surface [m], negative inside.
+    pub fn distance(&self, x: &Vec3) -> f64 {
+        self.radial(x).norm() - self.radius
+    }
+
+    /// The outward normal at a point `x` of the surface (unit there: the offset over
+    /// the radius).
+    pub fn normal(&self, x: &Vec3) -> Vec3 {
+        self.radial(x) / self.radius
+    }
 }
 
 /// The ghost height (relative to the cell's, `step` along `u`) of a lateral column across
@@ -48,12 +72,12 @@ pub(super) fn embedded_ghost(
     other: f64,
     below: f64,
 ) -> Option<f64> {
-    if !hm.is_finite() || (p0 - s.centre).norm() > s.radius + 2.0 * step {
+    if !hm.is_finite() || s.distance(&p0) > 2.0 * step {
         return None;
     }
     let outside = |xi: f64, beta: f64, gamma: f64| {
         let p = p0 + xi * u + (beta * xi + gamma * xi * xi) * e_d;
-        (p - s.centre).norm() - s.radius
+        s.distance(&p)
     };
     // The first guess: the straight line to the side's height, else along the normal.
     let (mut beta, mut gamma) = if beyond.is_finite() {
@@ -81,7 +105,7 @@ pub(super) fn embedded_ghost(
         }
         let xi = 0.5 * (lo + hi);
         let p = p0 + xi * u + (beta * xi + gamma * xi * xi) * e_d;
-        let m = (p - s.centre) / s.radius;
+        let m = s.normal(&p);
         let (mt, b) = (m.dot(&u), m.dot(&e_d) - other * m.dot(&e_o));
         let q2 = 1.0 + other * other;
         let (qa, qb, qc) = (mt * mt - c * c, -2.0 * mt * b, b * b - c * c * q2);
@@ -177,6 +201,7 @@ mod tests {
             centre: Vec3::zeros(),
             radius: 1.0,
             cos_theta: 0.0,
+            axis: None,
         };
         let (u, e_d, e_o) = (-Vec3::x(), Vec3::z(), Vec3::y());
         let (hm, other) = (-0.03, 0.05);
@@ -214,6 +239,7 @@ mod tests {
                 centre: Vec3::new(0.1 + big, 0.0, 0.0),
                 radius: big,
                 cos_theta: theta.to_radians().cos(),
+                axis: None,
             };
             let (hm, other) = (0.02, 0.1);
             let (_, slope) =

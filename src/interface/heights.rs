@@ -589,7 +589,7 @@ impl Heights {
             // cell's own interface point in the fluid).
             if !solids.is_empty() {
                 let p0 = at + h0 * axis(d);
-                if solids.iter().all(|s| (p0 - s.centre).norm() >= s.radius) {
+                if solids.iter().all(|s| s.distance(&p0) >= 0.0) {
                     let mut ghosts = sides;
                     for j in 0..2 {
                         let u = sign(2 * t + j) * axis(t);

@@ -30,6 +30,7 @@ const PSEUDO_STEP: f64 = 0.1;
 const BAND: f64 = 1.5;
 
 /// The level set on one mesh: its cell sizes (the gradient is the caller's).
+#[derive(Debug)]
 pub struct LevelSet {
     /// Cell size $h$ of every local cell: the mean distance to its face neighbours (the
     /// planes of a one-cell slab do not count).

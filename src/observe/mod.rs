@@ -9,6 +9,8 @@
 //!   volume and contact angle;
 //! - [`plate`]: the meniscus of a pool at a vertical plate against the exact plate
 //!   solution;
+//! - [`fibre`], [`fibre_meniscus`]: the exact meniscus on a vertical fibre and the
+//!   fibre meniscus of a run (a fixed cylinder) against it;
 //! - [`bubble`]: a rising bubble's benchmark quantities (Hysing et al. 2009);
 //! - [`settling`]: the settling of resolved particles against `[coupling.reference]`;
 //! - [`floating`]: a particle floating at the free surface against Archimedes;
@@ -20,6 +22,8 @@
 pub mod bubble;
 pub mod compare;
 pub mod drop;
+pub mod fibre;
+pub mod fibre_meniscus;
 pub mod floating;
 pub mod front;
 pub mod plate;
@@ -88,6 +92,9 @@ pub fn from_case(case: &Case, mesh: Option<&Mesh>, fx: &Effects) -> Vec<Box<dyn 
         v.push(Box::new(o));
     }
     if let Some(o) = plate::MeniscusObserver::from_case(case) {
+        v.push(Box::new(o));
+    }
+    if let Some(o) = fibre_meniscus::FibreMeniscusObserver::from_case(case) {
         v.push(Box::new(o));
     }
     if let Some(o) = floating::FloatingObserver::from_case(case) {

@@ -57,11 +57,14 @@ fn axis(name: &str) -> Option<usize> {
 }
 
 /// Validates `[particles]` and builds the scene. `line(offset)` maps a byte offset of
-/// the case text to its line.
+/// the case text to its line. `fixed_bodies`: the case has `[[coupling.fixed]]`, whose
+/// materials these are, so a scene without particles is allowed (its DEM step is then
+/// unbounded: one sub-step per CFD step).
 pub fn build(
     s: &ParticlesSection,
     mesh: Option<&MeshInfo>,
     line: &dyn Fn(usize) -> usize,
+    fixed_bodies: bool,
 ) -> Result<DemScene, Invalid> {
     let at = |span: std::ops::Range<usize>, key: &str, msg: String| {
         (line(span.start), key.to_string(), msg)
@@ -502,10 +505,10 @@ pub fn build(
         )
         .map_err(|e| top("insert", e.to_string()))?;
     }
-    if particles.is_empty() {
+    if particles.is_empty() && !fixed_bodies {
         return Err(top(
             "insert",
-            "no particles: add a [[particles.insert]]".into(),
+            "no particles: add a [[particles.insert]] (or a [[coupling.fixed]] body)".into(),
         ));
     }
 

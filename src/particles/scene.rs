@@ -77,7 +77,12 @@ pub fn scene(case: &Case, raw: Option<&crate::mesh::raw::RawMesh>) -> Result<Dem
             text[..offset.min(text.len())].matches('\n').count() + 1
         }
     };
-    config::build(section, info.as_ref(), &line).map_err(|(line, key, message)| {
+    let fixed = case
+        .file
+        .coupling
+        .as_ref()
+        .is_some_and(|c| !c.fixed.is_empty());
+    config::build(section, info.as_ref(), &line, fixed).map_err(|(line, key, message)| {
         SceneError::Case(CaseError::Invalid {
             file: case.path.display().to_string(),
             line,

@@ -22,6 +22,7 @@ use mpi::topology::SimpleCommunicator;
 use super::dem::{finish, Outcome, Row, Validation};
 use super::{get, table};
 use crate::case::Case;
+use crate::observe::fibre::FibreMeniscus;
 use crate::observe::plate::plate_profile;
 use crate::observe::young_laplace::HeldMeniscus;
 
@@ -50,7 +51,8 @@ fn case_text(cases: &Path, name: &str) -> Result<(std::path::PathBuf, String), S
 }
 
 /// The parts of the validation, as `--only` names them.
-pub const CAPILLARY_RUNS: [&str; 6] = ["plate", "free", "held", "push", "floating", "pair"];
+pub const CAPILLARY_RUNS: [&str; 7] =
+    ["plate", "fibre", "free", "held", "push", "floating", "pair"];
 
 /// The validation (rank 0 writes `validation.json` and the plot into `out`); with
 /// `opts.only`, the named parts of [`CAPILLARY_RUNS`] alone.
@@ -90,6 +92,11 @@ pub fn run_validation(
     } else {
         Vec::new()
     };
+    let fibre_series = if wanted("fibre") {
+        fibre(&part, &mut rows)?
+    } else {
+        Vec::new()
+    };
     if wanted("free") {
         free_spheres(&part, &mut rows)?;
     }
@@ -120,6 +127,15 @@ pub fn run_validation(
     } else {
         None
     };
+    if rank == 0 && !fibre_series.is_empty() {
+        crate::io::plot::plot_lines(
+            &out.join("capillary_fibre.png"),
+            "meniscus on a fibre (b = l_c): the rise of the ring of cells beside it against time",
+            "t",
+            "rise [l_c]",
+            &fibre_series,
+        )?;
+    }
     if rank == 0 && !pair.is_empty() {
         crate::io::plot::plot_xy(
             &out.join("capillary_pair.png"),
@@ -243,6 +259,115 @@ fn plate(part: &Part, rows: &mut Vec<Row>) -> Result<Series, String> {
         let history = table(&out.join(&tag), "meniscus.csv", None, &["t", "rise"])?;
         series.push((
             format!("{theta} deg, {n} cells/l_c"),
+            history.iter().map(|r| (r[0], r[1])).collect::<Vec<_>>(),
+            true,
+        ));
+        let t_end = history.last().map_or(0.0, |r| r[0]);
+        series.push((
+            format!("exact, {theta} deg, {n} cells/l_c"),
+            vec![(0.0, exact), (t_end, exact)],
+            false,
+        ));
+    }
+    Ok(series)
+}
+
+/// The meniscus on a vertical fibre (`cases/capillary/fibre.toml`, a fixed cylinder of
+/// radius l_c): the exact solution as implemented against the table's fibre heights,
+/// then the runs' rise beside the fibre against the exact profile's mean over the same
+/// cells, at 30 and 60 deg with Models A and B at 4 cells per l_c, at 30 deg with
+/// Model B at 6; their histories for `capillary_fibre.png`. `--quick`: 30 deg, Model B,
+/// 4 cells per l_c.
+fn fibre(part: &Part, rows: &mut Vec<Row>) -> Result<Series, String> {
+    let Part {
+        out,
+        cases,
+        reference,
+        quick,
+        run_case,
+        comm,
+    } = *part;
+    let t = table(
+        reference,
+        "meniscus_plate_fibre.csv",
+        Some("fibre_height"),
+        &["theta_deg", "b_over_Lc", "h_or_z_over_Lc"],
+    )?;
+    let mut worst = 0.0_f64;
+    for r in &t {
+        let exact = FibreMeniscus::new(r[1], r[0].to_radians(), 1.0)
+            .ok_or_else(|| format!("no fibre meniscus for b = {}, {} deg", r[1], r[0]))?;
+        worst = worst.max((exact.height - r[2]).abs() / r[2]);
+    }
+    rows.push(Row {
+        label: format!(
+            "fibre meniscus as implemented vs meniscus_plate_fibre.csv ({} heights, b = 0.01-3 l_c, relative)",
+            t.len()
+        ),
+        value: worst,
+        reference: 0.0,
+        error: worst,
+        tolerance: 1e-4,
+        wall_s: 0.0,
+    });
+    let (path, text) = case_text(cases, "capillary/fibre.toml")?;
+    let runs: &[(u32, &str, u32)] = if quick {
+        &[(30, "b", 4)]
+    } else {
+        &[
+            (30, "b", 4),
+            (60, "b", 4),
+            (30, "a", 4),
+            (60, "a", 4),
+            (30, "b", 6),
+        ]
+    };
+    let mut series = Vec::new();
+    for &(theta, model, n) in runs {
+        let edited = text
+            .replace(
+                "contact_angle = 30.0",
+                &format!("contact_angle = {theta}.0"),
+            )
+            .replace("model = \"b\"", &format!("model = \"{model}\""));
+        let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
+        let tag = format!("fibre{theta}-{model}-N{n}");
+        let (m, wall, cells) = run_case(&case, n, out, &tag)?;
+        let what = format!(
+            "fibre meniscus, b = l_c, {theta} deg, model {}, {n} cells per l_c ({cells} cells)",
+            model.to_uppercase()
+        );
+        let got = get(&m, "fibre_meniscus_rise", &what)?;
+        let exact = get(&m, "fibre_meniscus_rise_exact", &what)?;
+        let at_fibre = get(&m, "fibre_meniscus_height_exact", &what)?;
+        rows.push(Row {
+            label: format!(
+                "{what}: the rise of the ring of cells beside the fibre above the level beyond \
+                 4 l_c [l_c] against the exact profile's mean over the same cells (the exact \
+                 height at the fibre {at_fibre:.4})"
+            ),
+            value: got,
+            reference: exact,
+            error: get(&m, "fibre_meniscus_rise_error", &what)?,
+            tolerance: 0.03,
+            wall_s: wall,
+        });
+        let change = get(&m, "fibre_meniscus_rise_change", &what)?;
+        rows.push(Row {
+            label: format!(
+                "{what}: the rise's change over the run's last tenth, relative (at rest)"
+            ),
+            value: change,
+            reference: 0.0,
+            error: change,
+            tolerance: 0.01,
+            wall_s: 0.0,
+        });
+        rows.push(volume_row(&m, &what)?);
+        mpi::collective::CommunicatorCollectives::barrier(comm);
+        let history = table(&out.join(&tag), "fibre_meniscus.csv", None, &["t", "rise"])?;
+        series.push((
+            format!("{theta} deg, model {model}, {n} cells/l_c"),
             history.iter().map(|r| (r[0], r[1])).collect::<Vec<_>>(),
             true,
         ));
