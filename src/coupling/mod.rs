@@ -313,6 +313,7 @@ impl ResolvedCoupling {
                     vf: &self.vf,
                     index: &self.index,
                     h_p: self.h_p,
+                    bodies: &self.bodies,
                 },
                 dem,
                 reaction,

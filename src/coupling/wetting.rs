@@ -170,6 +170,8 @@ pub struct Covered<'a> {
     pub index: &'a CellIndex,
     /// The cells' size around the particles [m].
     pub h_p: f64,
+    /// The fixed bodies (they take the ghosts' reaction beside them).
+    pub bodies: &'a [FixedBody],
 }
 
 /// The extension and the capillary force of `[coupling.capillary]`.
@@ -623,7 +625,12 @@ impl Wetting {
         dem: &Dem,
         reaction: &[f64],
     ) {
-        let Covered { vf, index, h_p } = solids;
+        let Covered {
+            vf,
+            index,
+            h_p,
+            bodies,
+        } = solids;
         use mpi::collective::SystemOperation;
         use mpi::traits::CommunicatorCollectives;
         if !self.active {
@@ -683,15 +690,22 @@ impl Wetting {
         match self.settings.force {
             CapillaryForce::Csf if ghosts => {
                 // Every cell with a force (the ghosts' reaction reaches the pure fluid
-                // cells), to the particle whose surface is nearest.
+                // cells), to the particle whose surface is nearest (none where a fixed
+                // body's is nearer: the body takes it).
                 for c in 0..mesh.n_owned {
                     if cells[c] == Vec3::zeros() {
                         continue;
                     }
                     let x = mesh.cell_centre[c];
                     let gap = |i: usize| (x - p.x[i]).norm() - p.radius[i];
+                    let body_gap = bodies
+                        .iter()
+                        .map(|b| b.shape.distance(&x))
+                        .fold(f64::INFINITY, f64::min);
                     if let Some(i) = (0..np).min_by(|&a, &b| gap(a).total_cmp(&gap(b))) {
-                        add(i, x - p.x[i], cells[c] * mesh.cell_volume[c]);
+                        if gap(i) <= body_gap {
+                            add(i, x - p.x[i], cells[c] * mesh.cell_volume[c]);
+                        }
                     }
                 }
             }
