@@ -292,16 +292,6 @@ fn bad_capillary_input_names_the_key() {
                 |t| t.replace("model = \"b\"", "model = \"b\"\ntolerance = 0.0"),
                 "coupling.capillary.tolerance",
             ),
-            (
-                "ghost heights with the contact-line force",
-                |t| {
-                    t.replace(
-                        "model = \"b\"",
-                        "model = \"b\"\nforce = \"ccf\"\nghost_heights = true",
-                    )
-                },
-                "coupling.capillary.ghost_heights",
-            ),
         ],
     );
 }

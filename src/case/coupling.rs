@@ -103,11 +103,12 @@ pub struct CapillarySection {
     /// reports `wetting_unconverged_steps`).
     #[serde(default = "default_wetting_iterations")]
     pub max_iterations: u32,
-    /// The contact angle imposed in the curvature too (with `force = "csf"`): the height
-    /// functions' lateral columns across a particle are ghosts at its angle, the force
-    /// they add to the fluid reacts on the particle, and the force in the particle's
-    /// surface cells is its in proportion to the solid there; default false (not
-    /// validated yet).
+    /// The contact angle imposed in the curvature too: the height functions' lateral
+    /// columns across a particle or fixed body are ghosts at its angle; with `force =
+    /// "csf"` the force they add to the fluid reacts on the particle and the force in the
+    /// particle's surface cells is its in proportion to the solid there, with `"ccf"` the
+    /// contact-line force is the particle's side of it; default false (not validated
+    /// yet on spheres).
     #[serde(default)]
     pub ghost_heights: bool,
     /// What the pseudo-time equation extends: `fraction` (default; the liquid fraction
@@ -356,14 +357,6 @@ pub(super) fn check(
                     0..0,
                     "coupling.capillary.max_iterations",
                     "must be >= 1".into(),
-                ));
-            }
-            if w.ghost_heights && w.force == CapillaryForce::Ccf {
-                return Err(invalid(
-                    0..0,
-                    "coupling.capillary.ghost_heights",
-                    "needs force = \"csf\" (the ghosts' reaction is a surface-tension force)"
-                        .into(),
                 ));
             }
         }

@@ -121,7 +121,10 @@
 //! cells gives the particle the share $\min(1, 2(1-\epsilon_f))$ of its force (the lower
 //! $\epsilon_f$ of its two cells), Eq. 38's whole force at $\epsilon_f < 0.5$, none at a
 //! pure fluid cell. The capillary load then counts every cell with a force, each to the
-//! particle whose surface is nearest.
+//! particle whose surface is nearest. With `force = "ccf"` the traced line's force is
+//! the particle's side of the ghosts' pull on the fluid (the integral of the surface
+//! force over an interface is the pull at its ends): the fluid keeps its force outside
+//! the particle and no reaction is taken. Fixed bodies take the reaction beside them.
 //!
 //! **Time step.** The explicit capillary load pulls a particle back to the interface
 //! like a spring of stiffness up to $2\pi\sigma$ (the flat interface's,
@@ -651,7 +654,9 @@ impl Wetting {
         // The particle's share of a face's force: all of it at a face of its domain
         // (Eq. 38); with ghost heights also a share of the surface cells' (the solid
         // fraction's, doubled: continuous at eps_f = 0.5, none at a pure fluid cell).
-        let ghosts = self.settings.ghost_heights;
+        // (With the contact-line force the line is the particle's side of the ghosts'
+        // pull: the fluid keeps all of its force outside the particle, no reaction.)
+        let ghosts = self.settings.ghost_heights && self.settings.force == CapillaryForce::Csf;
         for f in 0..mesh.n_faces() {
             let low = if f < mesh.n_internal {
                 eps[mesh.owner[f]].min(eps[mesh.neighbour[f]])
@@ -672,8 +677,10 @@ impl Wetting {
         }
         // The ghosts' reaction: what the angle imposed in the curvature adds to the
         // fluid's force outside the particles, the particles take back.
-        for (f, r) in reaction.iter().enumerate() {
-            removed[f] += r;
+        if ghosts {
+            for (f, r) in reaction.iter().enumerate() {
+                removed[f] += r;
+            }
         }
         let cells = flow.reconstruct(mesh, &removed);
         let p = &dem.particles;
