@@ -150,7 +150,9 @@ pub fn run_validation(
     }
     let description = "the meniscus of a pool at a vertical plate (2D slab, l_c = 1, density \
                        ratio 100) against the exact plate solution of \
-                       meniscus_plate_fibre.csv at 30, 60 and 120 deg; a free sphere at a \
+                       meniscus_plate_fibre.csv at 30, 60 and 120 deg; the meniscus on a \
+                       fixed fibre of radius l_c against the exact axisymmetric meniscus at \
+                       30 and 60 deg with Models A and B; a free sphere at a \
                        flat interface at vanishing Bond number against its equilibrium \
                        height -R cos(theta) (float_bo0_limits.csv) with Models A and B and \
                        the contact-line force; a sphere held across the interface (Bond \
