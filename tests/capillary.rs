@@ -321,6 +321,29 @@ fn free_sphere_one_and_two_ranks_agree() {
     );
 }
 
+/// Goal: the fibre's meniscus (the distance extension, the level set, the ghost heights
+/// of a cylinder) is the same on one and two ranks: its rise after 3 time units agrees
+/// to the solvers' tolerance (measured 2.6e-9 l_c; the pseudo-time iteration counts may
+/// differ by one where the change crosses the tolerance).
+#[test]
+fn fibre_one_and_two_ranks_agree() {
+    let d = tmpdir("capillary_fibre_ranks");
+    let case = edited(FIBRE, &d, "fibre.toml", |t| {
+        t.replace("L = 6,", "L = 4,")
+            .replace("far = 4.0", "far = 3.0")
+            .replace("end_time = 60.0", "end_time = 3.0")
+    });
+    let one = run_case(&case, "N=4", 1, &d.join("o1"));
+    let two = run_case(&case, "N=4", 2, &d.join("o2"));
+    let (a, b) = (
+        metric(&one, "fibre_meniscus_rise"),
+        metric(&two, "fibre_meniscus_rise"),
+    );
+    assert!(a > 0.1, "the meniscus rises: {a}");
+    assert!((a - b).abs() <= 1e-7, "rise {a} on 1 rank, {b} on 2");
+    assert_eq!(metric(&one, "steps"), metric(&two, "steps"));
+}
+
 /// Goal: with the contact angle on, the hard cases stay sound at 4 cells per radius: a
 /// sphere pulled out of the liquid completely (prescribed, 1 R per capillary time), one
 /// entering it from the gas at speed (Weber number 1, 120 degrees), two spheres touching
