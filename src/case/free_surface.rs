@@ -804,15 +804,14 @@ fn free_surface_settings(
     })
 }
 
-/// `[free_surface.meniscus]` checked against the case: surface tension, gravity, the
-/// two patches in `[boundary]`, the plate's numeric contact angle.
-fn meniscus_settings(
-    m: &MeniscusSection,
+/// A pool with a meniscus (section `key`): surface tension, gravity and a liquid denser
+/// than the gas; its capillary length $\sqrt{\sigma/((\rho_l - \rho_g)g)}$ [m] and gravity.
+fn pool(
     fs: &FreeSurfaceSection,
     parsed: &CaseFile,
     invalid: &InvalidFn<'_>,
-) -> Result<Meniscus, CaseError> {
-    let key = "free_surface.meniscus";
+    key: &str,
+) -> Result<(f64, Vec3), CaseError> {
     let Some(sigma) = fs.surface_tension else {
         return Err(invalid(
             0..0,
@@ -834,6 +833,19 @@ fn meniscus_settings(
             ),
         ));
     }
+    Ok(((sigma / ((rho_l - rho_g) * g.norm())).sqrt(), g))
+}
+
+/// `[free_surface.meniscus]` checked against the case: surface tension, gravity, the
+/// two patches in `[boundary]`, the plate's numeric contact angle.
+fn meniscus_settings(
+    m: &MeniscusSection,
+    fs: &FreeSurfaceSection,
+    parsed: &CaseFile,
+    invalid: &InvalidFn<'_>,
+) -> Result<Meniscus, CaseError> {
+    let key = "free_surface.meniscus";
+    let (l_c, g) = pool(fs, parsed, invalid, key)?;
     for (name, k) in [(&m.plate, "plate"), (&m.far, "far")] {
         if !parsed.boundary.contains_key(name.as_str()) {
             return Err(invalid(
@@ -869,7 +881,7 @@ fn meniscus_settings(
         plate: m.plate.clone(),
         far: m.far.clone(),
         angle: angle.to_radians(),
-        capillary_length: (sigma / ((rho_l - rho_g) * g.norm())).sqrt(),
+        capillary_length: l_c,
         up: -g / g.norm(),
         tolerance,
     })
@@ -884,27 +896,7 @@ fn fibre_meniscus_settings(
     invalid: &InvalidFn<'_>,
 ) -> Result<FibreMeniscus, CaseError> {
     let key = "free_surface.fibre_meniscus";
-    let Some(sigma) = fs.surface_tension else {
-        return Err(invalid(
-            0..0,
-            key,
-            "needs free_surface.surface_tension".into(),
-        ));
-    };
-    let g = Vec3::from(parsed.flow.as_ref().map_or([0.0; 3], |f| f.gravity));
-    let rho_l = parsed.flow.as_ref().map_or(0.0, |f| *f.density.get_ref());
-    let rho_g = fs.gas.as_ref().map_or(0.0, |g| *g.density.get_ref());
-    if g.norm() == 0.0 || rho_l.partial_cmp(&rho_g) != Some(std::cmp::Ordering::Greater) {
-        return Err(invalid(
-            0..0,
-            key,
-            format!(
-                "needs flow.gravity and a liquid denser than the gas (got |g| = {}, \
-                 rho_l = {rho_l}, rho_g = {rho_g})",
-                g.norm()
-            ),
-        ));
-    }
+    let (l_c, g) = pool(fs, parsed, invalid, key)?;
     let Some(body) = parsed.coupling.as_ref().and_then(|c| c.fixed.get(m.body)) else {
         return Err(invalid(
             0..0,
@@ -954,7 +946,7 @@ fn fibre_meniscus_settings(
         radius: body.radius,
         angle: angle.to_radians(),
         far: m.far,
-        capillary_length: (sigma / ((rho_l - rho_g) * g.norm())).sqrt(),
+        capillary_length: l_c,
         up,
         tolerance,
     })

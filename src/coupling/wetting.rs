@@ -340,7 +340,13 @@ impl Wetting {
                 settings.max_iterations
             );
         }
-        Some(Wetting {
+        Some(Wetting::new(settings, angle, sigma))
+    }
+
+    /// The wetting of `settings` with the materials' $(\cos\theta, \sin\theta)$ and the
+    /// surface tension `sigma` [N/m], before its first extension.
+    fn new(settings: CapillarySection, angle: Vec<(f64, f64)>, sigma: f64) -> Wetting {
+        Wetting {
             settings,
             angle,
             sigma,
@@ -355,7 +361,7 @@ impl Wetting {
             line_length: Vec::new(),
             spheres: Vec::new(),
             level_set: None,
-        })
+        }
     }
 
     /// The particles and fixed bodies the interface meets at their contact angle, for
@@ -897,30 +903,16 @@ mod tests {
                     *a = ((level - m.cell_centre[c].z) / h + 0.5).clamp(0.0, 1.0);
                 }
                 alpha.update_boundary(&m);
-                let mut w = Wetting {
-                    settings: CapillarySection {
-                        model: WettingModel::B,
-                        force: CapillaryForce::Csf,
-                        filter_passes: 0,
-                        tolerance: 1e-8,
-                        max_iterations: 2000,
-                        ghost_heights: false,
-                        extension,
-                    },
-                    angle: Vec::new(),
-                    sigma: 1.0,
-                    next: Vec::new(),
-                    steps: Vec::new(),
-                    term: Vec::new(),
-                    jump: Vec::new(),
-                    active: false,
-                    stats: WettingStats::default(),
-                    force: Vec::new(),
-                    dt_limit: None,
-                    line_length: Vec::new(),
-                    spheres: Vec::new(),
-                    level_set: None,
+                let settings = CapillarySection {
+                    model: WettingModel::B,
+                    force: CapillaryForce::Csf,
+                    filter_passes: 0,
+                    tolerance: 1e-8,
+                    max_iterations: 2000,
+                    ghost_heights: false,
+                    extension,
                 };
+                let mut w = Wetting::new(settings, Vec::new(), 1.0);
                 let report = w.extend(&m, &mut alpha, &vf, &ParticleSet::default(), &[body]);
                 assert!(report.volume_error < 1e-12, "{extension:?}: {report:?}");
                 assert!(report.change <= 1e-8, "{extension:?}: {report:?}");

@@ -18,6 +18,7 @@
 use std::path::Path;
 
 use super::fibre::FibreMeniscus as Exact;
+use super::plate::{mean_height, vertical_extent};
 use super::{write_csv, ObserveError, Observer};
 use crate::case::FibreMeniscus;
 use crate::effect::Metrics;
@@ -108,30 +109,16 @@ impl FibreMeniscusObserver {
                 m.far
             ));
         }
-        let heights = mesh.points.iter().map(|p| p.dot(&m.up));
-        let (lo, hi) = heights.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| {
-            (a.min(z), b.max(z))
-        });
-        let (lo, hi) = (-mesh.max(-lo), mesh.max(hi));
+        let (bottom, height) = vertical_extent(mesh, &m.up);
         Ok(Geometry {
             ring,
             far,
-            bottom: lo,
-            height: hi - lo,
+            bottom,
+            height,
             exact: (s[0] / s[1], s[2] / s[3]),
             at_fibre: exact.height * l,
         })
     }
-}
-
-/// The liquid's mean height over `cells` above `bottom`, the cells spanning `height`.
-fn mean_height(mesh: &Mesh, alpha: &[f64], cells: &[usize], bottom: f64, height: f64) -> f64 {
-    let (mut liquid, mut volume) = (0.0, 0.0);
-    for &c in cells {
-        liquid += alpha[c].clamp(0.0, 1.0) * mesh.cell_volume[c];
-        volume += mesh.cell_volume[c];
-    }
-    bottom + height * mesh.sum(liquid) / mesh.sum(volume)
 }
 
 impl Observer for FibreMeniscusObserver {

@@ -142,19 +142,32 @@ impl MeniscusObserver {
                 m.plate, m.far
             ));
         }
-        let heights = mesh.points.iter().map(|p| p.dot(&m.up));
-        let (lo, hi) = heights.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| {
-            (a.min(z), b.max(z))
-        });
-        let (lo, hi) = (-mesh.max(-lo), mesh.max(hi));
-        Ok((plate, far, lo, hi - lo))
+        let (lo, height) = vertical_extent(mesh, &m.up);
+        Ok((plate, far, lo, height))
     }
 }
 
-/// The liquid's mean height over `layer` above `bottom`, the layer spanning `height`.
-fn mean_height(mesh: &Mesh, alpha: &[f64], layer: &Layer, bottom: f64, height: f64) -> f64 {
+/// The mesh's lowest point along `up` and its height along it (collective).
+pub(super) fn vertical_extent(mesh: &Mesh, up: &Vec3) -> (f64, f64) {
+    let heights = mesh.points.iter().map(|p| p.dot(up));
+    let (lo, hi) = heights.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| {
+        (a.min(z), b.max(z))
+    });
+    let (lo, hi) = (-mesh.max(-lo), mesh.max(hi));
+    (lo, hi - lo)
+}
+
+/// The liquid's mean height over `cells` above `bottom`, the cells spanning `height`
+/// (collective).
+pub(super) fn mean_height(
+    mesh: &Mesh,
+    alpha: &[f64],
+    cells: &[usize],
+    bottom: f64,
+    height: f64,
+) -> f64 {
     let (mut liquid, mut volume) = (0.0, 0.0);
-    for &c in &layer.cells {
+    for &c in cells {
         liquid += alpha[c].clamp(0.0, 1.0) * mesh.cell_volume[c];
         volume += mesh.cell_volume[c];
     }
@@ -173,8 +186,8 @@ impl Observer for MeniscusObserver {
             let a = &fs.alpha.values;
             self.history.push([
                 t,
-                mean_height(mesh, a, plate, *bottom, *height),
-                mean_height(mesh, a, far, *bottom, *height),
+                mean_height(mesh, a, &plate.cells, *bottom, *height),
+                mean_height(mesh, a, &far.cells, *bottom, *height),
             ]);
         }
     }
