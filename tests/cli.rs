@@ -464,7 +464,7 @@ fn validate_only_picks_known_runs() {
         ("drag", "case5,case9", "unknown run `case9`"),
         ("ten-cate", "e1,case5", "unknown run `case5`"),
         ("dkt", "case1", "unknown run `case1`"),
-        ("capillary", "held,fibre", "unknown run `fibre`"),
+        ("capillary", "held,cone", "unknown run `cone`"),
         (
             "restitution",
             "case1",
