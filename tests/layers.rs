@@ -120,6 +120,11 @@ fn imports(module: &[String], text: &str) -> BTreeSet<String> {
         }
     }
     for (i, _) in text.match_indices("meniscus::") {
+        // (Not the end of a longer name: `fibre_meniscus::`.)
+        let before = text[..i].chars().last();
+        if before.is_some_and(|c| c.is_ascii_alphanumeric() || c == '_') {
+            continue;
+        }
         let name = word(&text[i + 10..]);
         if !name.is_empty() {
             out.insert(name);
