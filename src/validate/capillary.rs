@@ -247,29 +247,15 @@ fn plate(part: &Part, rows: &mut Vec<Row>) -> Result<Series, String> {
             wall_s: wall,
         });
         let change = get(&m, "meniscus_height_change", &what)?;
-        rows.push(Row {
-            label: format!(
-                "{what}: the rise's change over the run's last tenth, relative (at rest)"
-            ),
-            value: change,
-            reference: 0.0,
-            error: change,
-            tolerance: 0.01,
-            wall_s: 0.0,
-        });
+        rows.push(at_rest_row(&what, change));
         mpi::collective::CommunicatorCollectives::barrier(comm);
-        let history = table(&out.join(&tag), "meniscus.csv", None, &["t", "rise"])?;
-        series.push((
+        rise_series(
+            &mut series,
+            &out.join(&tag).join("meniscus.csv"),
             format!("{theta} deg, {n} cells/l_c"),
-            history.iter().map(|r| (r[0], r[1])).collect::<Vec<_>>(),
-            true,
-        ));
-        let t_end = history.last().map_or(0.0, |r| r[0]);
-        series.push((
-            format!("exact, {theta} deg, {n} cells/l_c"),
-            vec![(0.0, exact), (t_end, exact)],
-            false,
-        ));
+            &format!("exact, {theta} deg, {n} cells/l_c"),
+            exact,
+        )?;
     }
     Ok(series)
 }
@@ -355,32 +341,56 @@ fn fibre(part: &Part, rows: &mut Vec<Row>) -> Result<Series, String> {
             wall_s: wall,
         });
         let change = get(&m, "fibre_meniscus_rise_change", &what)?;
-        rows.push(Row {
-            label: format!(
-                "{what}: the rise's change over the run's last tenth, relative (at rest)"
-            ),
-            value: change,
-            reference: 0.0,
-            error: change,
-            tolerance: 0.01,
-            wall_s: 0.0,
-        });
+        rows.push(at_rest_row(&what, change));
         rows.push(volume_row(&m, &what)?);
         mpi::collective::CommunicatorCollectives::barrier(comm);
-        let history = table(&out.join(&tag), "fibre_meniscus.csv", None, &["t", "rise"])?;
-        series.push((
+        rise_series(
+            &mut series,
+            &out.join(&tag).join("fibre_meniscus.csv"),
             format!("{theta} deg, model {model}, {n} cells/l_c"),
-            history.iter().map(|r| (r[0], r[1])).collect::<Vec<_>>(),
-            true,
-        ));
-        let t_end = history.last().map_or(0.0, |r| r[0]);
-        series.push((
-            format!("exact, {theta} deg, {n} cells/l_c"),
-            vec![(0.0, exact), (t_end, exact)],
-            false,
-        ));
+            &format!("exact, {theta} deg, {n} cells/l_c"),
+            exact,
+        )?;
     }
     Ok(series)
+}
+
+/// The row of a meniscus's rise at rest: its relative change over the run's last tenth
+/// (1 %).
+fn at_rest_row(what: &str, change: f64) -> Row {
+    Row {
+        label: format!("{what}: the rise's change over the run's last tenth, relative (at rest)"),
+        value: change,
+        reference: 0.0,
+        error: change,
+        tolerance: 0.01,
+        wall_s: 0.0,
+    }
+}
+
+/// A run's rise against time from its CSV `path` (columns `t`, `rise`) and the exact
+/// rise as a flat line over the same time, added to `series`.
+fn rise_series(
+    series: &mut Series,
+    path: &Path,
+    label: String,
+    exact_label: &str,
+    exact: f64,
+) -> Result<(), String> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or_default();
+    let history = table(dir, name, None, &["t", "rise"])?;
+    let t_end = history.last().map_or(0.0, |r| r[0]);
+    series.push((label, history.iter().map(|r| (r[0], r[1])).collect(), true));
+    series.push((
+        exact_label.to_string(),
+        vec![(0.0, exact), (t_end, exact)],
+        false,
+    ));
+    Ok(())
 }
 
 /// The free sphere at vanishing Bond number (`cases/capillary/free_sphere.toml`): its
