@@ -104,6 +104,10 @@ pub enum Command {
         /// graded mesh; `--param h=...` then sets its base cell size.
         #[arg(long)]
         refined: bool,
+        /// capillary: keep the rows of the parts not run from this validation.json (e.g.
+        /// cases/capillary/validation.json), so that `--only` replaces its parts' rows.
+        #[arg(long, value_name = "VALIDATION_JSON")]
+        merge: Option<PathBuf>,
         /// The cases folder (default: ./cases, else the source tree's).
         #[arg(long)]
         cases: Option<PathBuf>,

@@ -94,6 +94,7 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
             params,
             only,
             refined,
+            merge,
             cases,
             ..
         } => {
@@ -111,6 +112,7 @@ fn dispatch(cmd: &Command, session: &Session) -> Result<(), SimError> {
                 params: params.clone(),
                 only: only.clone(),
                 refined: *refined,
+                merge: merge.clone(),
             };
             meniscus::validate::run(name, out.as_deref(), &cases, &opts, world)?;
         }

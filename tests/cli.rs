@@ -483,6 +483,39 @@ fn validate_only_picks_known_runs() {
     assert!(stderr(&meniscus(&["validate", "capillary", "--only", "x"])).contains("floating"));
 }
 
+/// Goal: `validate capillary --merge FILE` names a missing or foreign file before it runs
+/// or writes anything; `--merge` on another validation is refused; all exit 2.
+#[test]
+fn validate_merge_needs_a_capillary_validation_json() {
+    let d = tmpdir("validate-merge");
+    let foreign = root().join("cases/drag/validation.json");
+    let missing = d.join("none.json");
+    for (name, file, expect) in [
+        ("capillary", s(&missing), "none.json"),
+        (
+            "capillary",
+            s(&foreign),
+            "needs a capillary validation.json",
+        ),
+        ("drag", s(&foreign), "--merge applies to capillary"),
+    ] {
+        let o = d.join(format!("{name}-out"));
+        let out = meniscus(&[
+            "validate",
+            name,
+            "--only",
+            "held",
+            "--merge",
+            file,
+            "--out",
+            s(&o),
+        ]);
+        assert_eq!(out.status.code(), Some(2), "{name} {file}");
+        assert!(stderr(&out).contains(expect), "{}", stderr(&out));
+        assert!(!o.exists(), "{name}");
+    }
+}
+
 /// `--refined` runs each case's `<case>_refined.toml`: a set without them is refused
 /// before anything is run or written, naming the missing file; it has no quick variant
 /// and no meaning outside drag, ten-cate and dkt.

@@ -15,7 +15,7 @@
 //! the output folder; `--only plate,free,held,push,floating,pair` runs those parts alone (the
 //! whole takes about 2.5 h on two cores).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use mpi::topology::SimpleCommunicator;
 
@@ -72,6 +72,8 @@ pub fn run_validation(
             CAPILLARY_RUNS.join(", ")
         ));
     }
+    // The rows to keep, read before the runs (a bad file fails at once).
+    let previous = opts.merge.as_deref().map(read_previous).transpose()?;
     let wanted = |part: &str| opts.only.is_empty() || opts.only.iter().any(|o| o == part);
     let (quick, reuse) = (opts.quick, opts.reuse);
     let run_case = |case: &Case, n: u32, out: &Path, tag: &str| {
@@ -161,12 +163,79 @@ pub fn run_validation(
                        density ratios 0.5-2) against float_sphere_equilibrium.csv, one too \
                        heavy to float; two floating spheres' attraction against their distance"
         .to_string();
+    let (rows, plot) = match previous {
+        Some((kept, kept_plot)) => (merge(kept, rows, &wanted)?, plot.or(kept_plot)),
+        None => (rows, plot),
+    };
     finish(
         "capillary",
         t0,
         (description, rows, plot) as Outcome,
         (rank == 0).then_some(out),
     )
+}
+
+/// The part of [`CAPILLARY_RUNS`] a row belongs to, by its label's opening.
+pub fn part_of(label: &str) -> Option<&'static str> {
+    const OPENINGS: [(&str, &str); 8] = [
+        ("plate meniscus", "plate"),
+        ("fibre meniscus", "fibre"),
+        ("free sphere", "free"),
+        ("held sphere pushed", "push"),
+        ("held sphere pulled", "push"),
+        ("held sphere", "held"),
+        ("floating sphere", "floating"),
+        ("two floating spheres", "pair"),
+    ];
+    OPENINGS
+        .iter()
+        .find(|(opening, _)| label.starts_with(opening))
+        .map(|&(_, part)| part)
+}
+
+/// The rows and the plot of a `validation.json` of this validation (`--merge`).
+fn read_previous(path: &Path) -> Result<(Vec<Row>, Option<PathBuf>), String> {
+    #[derive(serde::Deserialize)]
+    struct Previous {
+        rows: Vec<Row>,
+        plot: Option<PathBuf>,
+    }
+    let bad = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let text = std::fs::read_to_string(path).map_err(|e| bad(&e))?;
+    let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(&e))?;
+    let name = value.get("name").and_then(|n| n.as_str()).unwrap_or("");
+    if name != "capillary" {
+        return Err(bad(&format_args!(
+            "--merge needs a capillary validation.json, this is `{name}`"
+        )));
+    }
+    let v: Previous = serde_json::from_value(value).map_err(|e| bad(&e))?;
+    if let Some(r) = v.rows.iter().find(|r| part_of(&r.label).is_none()) {
+        return Err(format!(
+            "{}: row `{}` belongs to no part of the capillary validation",
+            path.display(),
+            r.label
+        ));
+    }
+    Ok((v.rows, v.plot))
+}
+
+/// The rows of every part in [`CAPILLARY_RUNS`]'s order: the fresh rows of the parts
+/// `run`, the kept rows of the others.
+fn merge(kept: Vec<Row>, fresh: Vec<Row>, run: &dyn Fn(&str) -> bool) -> Result<Vec<Row>, String> {
+    if let Some(r) = fresh.iter().find(|r| part_of(&r.label).is_none()) {
+        return Err(format!("row `{}` belongs to no part", r.label));
+    }
+    let mut rows = Vec::with_capacity(kept.len() + fresh.len());
+    for part in CAPILLARY_RUNS {
+        let from = if run(part) { &fresh } else { &kept };
+        rows.extend(
+            from.iter()
+                .filter(|r| part_of(&r.label) == Some(part))
+                .cloned(),
+        );
+    }
+    Ok(rows)
 }
 
 /// The plate series for `capillary.png`: label, (t, rise) points, drawn as a line.
@@ -476,6 +545,43 @@ fn wetting_edit(text: &str, angle: (&str, u32), at: (&str, [f64; 3]), how: (&str
         )
 }
 
+/// The held sphere's contact-line force (`force = "ccf"`) runs with the angle in the
+/// curvature: the level set's extension and the ghost heights (`extension = "distance"`,
+/// `ghost_heights = true`), with which its traced line is where the fluid's meniscus
+/// meets the sphere at its angle (without them the meniscus missed the angle at 60° and
+/// the force was 0.082 against 0.187 × 2πσR). The filtered force (`csf`) keeps the
+/// defaults: with the ghosts its split of the surface cells' force between the sphere and
+/// the fluid is wrong away from 90° (0.065 against 0.203 × 2πσR at 60°).
+fn line_setup(text: &str, force: &str) -> String {
+    if force == "ccf" {
+        text.replace(
+            "force = \"ccf\"",
+            "force = \"ccf\"\nextension = \"distance\"\nghost_heights = true",
+        )
+    } else {
+        text.to_string()
+    }
+}
+
+/// A held sphere's run folder's name for its force: `ccf-ghosts` for the contact-line
+/// force with the angle in the curvature ([`line_setup`]).
+fn setup_tag(force: &str) -> &str {
+    if force == "ccf" {
+        "ccf-ghosts"
+    } else {
+        force
+    }
+}
+
+/// A held sphere's force in a row's label.
+fn setup_label(force: &str) -> String {
+    if force == "ccf" {
+        "CCF with ghost heights and the distance extension".to_string()
+    } else {
+        force.to_uppercase()
+    }
+}
+
 /// The cell of column `name` in a reference table's row (`header`, `cells`).
 fn cell<'a>(header: &[&str], cells: &[&'a str], name: &str) -> Option<&'a str> {
     header
@@ -760,9 +866,10 @@ const N_HELD: u32 = 4;
 /// against the exact meniscus at that height ([`HeldMeniscus`]; 0.05 R, the table's
 /// tolerance for the contact line); the load's change over the run's last fifth;
 /// the extension's volume error. At 90° 0.43 and 0.83 R above the initial interface
-/// and at 60° 0.1 and 0.87 R below it with Model B, at 60° and 0.1 R below with Model A
-/// and with the contact-line force; at 90° and 0.43 R also at 3 cells per radius (the
-/// error falls with resolution). `--quick`: 90°, 0.43 R.
+/// and at 60° 0.1 and 0.87 R below it with Model B, at 60° and 0.1 R below with Model A,
+/// each with the filtered force and with the contact-line force ([`line_setup`]); at 90°
+/// and 0.43 R also at 3 cells per radius (the error falls with resolution). `--quick`:
+/// 90°, 0.43 R.
 fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
     let Part {
         out,
@@ -785,7 +892,8 @@ fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
         |header, cells| bond_is(header, cells, bond),
     )?;
     let (path, text) = case_text(cases, "capillary/held_sphere.toml")?;
-    // (angle, model, force, centre above the initial flat interface [R], cells per radius)
+    // (angle, model, force, centre above the initial flat interface [R], cells per radius);
+    // the contact-line force with the angle in the curvature ([`line_setup`]).
     let runs: &[(u32, &str, &str, f64, u32)] = if quick {
         &[(90, "b", "csf", 0.43, N_HELD)]
     } else {
@@ -794,9 +902,13 @@ fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
             (90, "b", "csf", 0.83, N_HELD),
             (60, "b", "csf", -0.1, N_HELD),
             (60, "a", "csf", -0.1, N_HELD),
-            (60, "b", "ccf", -0.1, N_HELD),
             (60, "b", "csf", -0.87, N_HELD),
             (90, "b", "csf", 0.43, 3),
+            (90, "b", "ccf", 0.43, N_HELD),
+            (90, "b", "ccf", 0.83, N_HELD),
+            (60, "b", "ccf", -0.1, N_HELD),
+            (60, "a", "ccf", -0.1, N_HELD),
+            (60, "b", "ccf", -0.87, N_HELD),
         ]
     };
     let two_pi = 2.0 * std::f64::consts::PI;
@@ -819,20 +931,23 @@ fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
                 )
             })
         };
-        let edited = wetting_edit(
-            &text,
-            ("contact_angle = 90.0", theta),
-            ("positions = [[5.0, 5.0, 3.46]]", [5.0, 5.0, 3.03 + zs]),
-            (model, force),
+        let edited = line_setup(
+            &wetting_edit(
+                &text,
+                ("contact_angle = 90.0", theta),
+                ("positions = [[5.0, 5.0, 3.46]]", [5.0, 5.0, 3.03 + zs]),
+                (model, force),
+            ),
+            force,
         );
         let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
-        let tag = format!("held{theta}-{zs}-{model}-{force}-N{n}");
+        let tag = format!("held{theta}-{zs}-{model}-{}-N{n}", setup_tag(force));
         let (m, wall, cells) = run_case(&case, n, out, &tag)?;
         let what = format!(
             "held sphere, B = {bond}, {theta} deg, model {}, {}, {n} cells per radius \
              ({cells} cells)",
             model.to_uppercase(),
-            force.to_uppercase()
+            setup_label(force)
         );
         let (shift, height, capillary) = held_reading(&m, &what)?;
         let pressure = get(&m, "particle0_fluid_fz", &what)? / two_pi - capillary;
@@ -952,8 +1067,8 @@ fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
 /// start the pushed sphere is simply submerged, the pulled one left dry); its vertical
 /// capillary force against `float_bo0_limits.csv`'s `F_push_max` and `F_pull_max`
 /// (10 %, the table's tolerance), with the exact force at the measured height
-/// ([`HeldMeniscus`] at B = 0.1) in the label. With the contact-line force and with
-/// Model B's CSF. Not in `--quick`.
+/// ([`HeldMeniscus`] at B = 0.1) in the label. With the contact-line force (with the angle in the
+/// curvature, [`line_setup`]) and with Model B's CSF. Not in `--quick`.
 fn pushed_and_pulled(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
     let Part {
         out,
@@ -990,23 +1105,26 @@ fn pushed_and_pulled(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
         ("pushed", -1.6, -0.9, "csf", limit[1]),
         ("pulled", 1.6, 0.9, "csf", -limit[2]),
     ] {
-        let edited = wetting_edit(
-            &text,
-            ("contact_angle = 90.0", theta),
-            ("positions = [[5.0, 5.0, 3.46]]", [5.0, 5.0, 3.03 + zs]),
-            ("b", force),
+        let edited = line_setup(
+            &wetting_edit(
+                &text,
+                ("contact_angle = 90.0", theta),
+                ("positions = [[5.0, 5.0, 3.46]]", [5.0, 5.0, 3.03 + zs]),
+                ("b", force),
+            ),
+            force,
         )
         .replace(
             "initial = \"3.03 - z\"",
             &format!("initial = \"3.03 - z + ({bump})*exp(-((x-5)^2+(y-5)^2)/4)\""),
         );
         let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
-        let tag = format!("{how}{theta}-{force}-N{N_HELD}");
+        let tag = format!("{how}{theta}-{}-N{N_HELD}", setup_tag(force));
         let (m, wall, cells) = run_case(&case, N_HELD, out, &tag)?;
         let what = format!(
             "held sphere {how}, B = {bond}, {theta} deg, model B, {}, {N_HELD} cells per \
              radius ({cells} cells)",
-            force.to_uppercase()
+            setup_label(force)
         );
         let (_, height, capillary) = held_reading(&m, &what)?;
         let exact = HeldMeniscus::new(height, f64::from(theta).to_radians(), bond.powf(-0.5))
@@ -1027,4 +1145,52 @@ fn pushed_and_pulled(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
         });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(label: &str, value: f64) -> Row {
+        Row {
+            label: label.to_string(),
+            value,
+            reference: 0.0,
+            error: 0.0,
+            tolerance: 1.0,
+            wall_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn every_committed_row_belongs_to_a_part() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/capillary/validation.json");
+        let (rows, _) = read_previous(&path).unwrap();
+        for part in CAPILLARY_RUNS {
+            assert!(
+                rows.iter().any(|r| part_of(&r.label) == Some(part)),
+                "no committed row of part {part}"
+            );
+        }
+    }
+
+    #[test]
+    fn merge_replaces_the_rows_of_the_parts_run_in_their_place() {
+        let kept = vec![
+            row("plate meniscus, 30 deg", 1.0),
+            row("held sphere, 90 deg", 2.0),
+            row("held sphere pushed, 90 deg", 3.0),
+            row("two floating spheres, 4 R", 4.0),
+        ];
+        let fresh = vec![
+            row("held sphere, 90 deg", 20.0),
+            row("held sphere, 60 deg", 21.0),
+        ];
+        let merged = merge(kept, fresh, &|p: &str| p == "held").unwrap();
+        let values: Vec<f64> = merged.iter().map(|r| r.value).collect();
+        assert_eq!(values, [1.0, 20.0, 21.0, 3.0, 4.0]);
+        let stray = vec![row("a cone", 0.0)];
+        let err = merge(Vec::new(), stray, &|_: &str| true).unwrap_err();
+        assert!(err.contains("a cone"), "{err}");
+    }
 }

@@ -49,6 +49,9 @@ pub struct Options {
     /// drag, ten-cate, dkt: run the octree-refined variant of every case
     /// (`<case>_refined.toml` beside it) instead of the graded mesh.
     pub refined: bool,
+    /// capillary: a `validation.json` whose rows of the parts not run are kept (in their
+    /// place), so that a part run alone replaces its rows in it.
+    pub merge: Option<PathBuf>,
 }
 
 impl Options {

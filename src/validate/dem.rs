@@ -14,7 +14,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::io::plot::{plot_xy, Series};
 use crate::particles::config::hertz_duration;
@@ -24,7 +24,7 @@ use crate::particles::walls::{Wall, WallShape};
 use crate::particles::Vec3;
 
 /// One compared quantity.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Row {
     /// What was measured.
     pub label: String,

@@ -43,6 +43,11 @@ pub fn run(
     let dir = out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("out").join(format!("validate-{name}")));
+    if opts.merge.is_some() && name != "capillary" {
+        return Err(SimError::Input(format!(
+            "validate {name}: --merge applies to capillary"
+        )));
+    }
     if coupling::NAMES.contains(&name) {
         let v = coupling::run(name, &dir, cases, opts, comm).map_err(SimError::Input)?;
         if rank == 0 {
