@@ -96,7 +96,7 @@ pub enum Command {
         /// drag, ten-cate, dkt, capillary: run only these of its runs (comma-separated;
         /// drag: case1 .. case7, case4-wide, case5-wide; ten-cate: e1, e1-lubrication,
         /// e2, e3, e4; dkt: rho1500, rho1140; capillary: plate, fibre, free, held, push,
-        /// floating, pair); the rows of the others are left out.
+        /// floating, low-bond, pair); the rows of the others are left out.
         #[arg(long, value_delimiter = ',')]
         only: Vec<String>,
         /// drag, ten-cate, dkt: run each case's octree-refined variant

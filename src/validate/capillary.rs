@@ -9,11 +9,12 @@
 //! time with the exact values. Then the particles' wetting: the free sphere at vanishing
 //! Bond number (`free_spheres`), the sphere held across the interface (`held_spheres`)
 //! and at the height of its largest push and pull (`pushed_and_pulled`),
-//! the sphere floating with gravity
-//! (`floating_spheres`) and two floating spheres' attraction (`attracting_pair`,
+//! the sphere floating with gravity at Bond 0.5 (`floating_spheres`) and 0.1
+//! (`floating_low_bond`) and two floating spheres' attraction (`attracting_pair`,
 //! plotted in `capillary_pair.png`). `--reuse` reads back the runs already finished in
-//! the output folder; `--only plate,free,held,push,floating,pair` runs those parts alone (the
-//! whole takes about 2.5 h on two cores).
+//! the output folder; `--only` runs the named parts alone ([`CAPILLARY_RUNS`]; the
+//! whole takes about 3 h on two cores) and `--merge` keeps the other parts' rows from a
+//! `validation.json`.
 
 use std::path::{Path, PathBuf};
 
@@ -51,8 +52,9 @@ fn case_text(cases: &Path, name: &str) -> Result<(std::path::PathBuf, String), S
 }
 
 /// The parts of the validation, as `--only` names them.
-pub const CAPILLARY_RUNS: [&str; 7] =
-    ["plate", "fibre", "free", "held", "push", "floating", "pair"];
+pub const CAPILLARY_RUNS: [&str; 8] = [
+    "plate", "fibre", "free", "held", "push", "floating", "low-bond", "pair",
+];
 
 /// The validation (rank 0 writes `validation.json` and the plot into `out`); with
 /// `opts.only`, the named parts of [`CAPILLARY_RUNS`] alone.
@@ -111,6 +113,9 @@ pub fn run_validation(
     if wanted("floating") {
         floating_spheres(&part, &mut rows)?;
     }
+    if wanted("low-bond") {
+        floating_low_bond(&part, &mut rows)?;
+    }
     let pair = if wanted("pair") {
         attracting_pair(&part, &mut rows)?
     } else {
@@ -159,9 +164,9 @@ pub fn run_validation(
                        height -R cos(theta) (float_bo0_limits.csv) with Models A and B and \
                        the contact-line force; a sphere held across the interface (Bond \
                        0.1, 60 and 90 deg) against the capillary and pressure forces of \
-                       float_fixed_sphere_force.csv; a sphere floating with gravity (Bond 0.5, \
-                       density ratios 0.5-2) against float_sphere_equilibrium.csv, one too \
-                       heavy to float; two floating spheres' attraction against their distance"
+                       float_fixed_sphere_force.csv; a sphere floating with gravity (Bond 0.5 \
+                       and 0.1, density ratios 0.5-4) against float_sphere_equilibrium.csv, \
+                       and spheres too heavy to float; two floating spheres' attraction against their distance"
         .to_string();
     let (rows, plot) = match previous {
         Some((kept, kept_plot)) => (merge(kept, rows, &wanted)?, plot.or(kept_plot)),
@@ -177,13 +182,14 @@ pub fn run_validation(
 
 /// The part of [`CAPILLARY_RUNS`] a row belongs to, by its label's opening.
 pub fn part_of(label: &str) -> Option<&'static str> {
-    const OPENINGS: [(&str, &str); 8] = [
+    const OPENINGS: [(&str, &str); 9] = [
         ("plate meniscus", "plate"),
         ("fibre meniscus", "fibre"),
         ("free sphere", "free"),
         ("held sphere pushed", "push"),
         ("held sphere pulled", "push"),
         ("held sphere", "held"),
+        ("floating sphere, B = 0.1,", "low-bond"),
         ("floating sphere", "floating"),
         ("two floating spheres", "pair"),
     ];
@@ -638,26 +644,8 @@ const N_PAIR: u32 = 4;
 /// table has no root, sinks (its top ends below the far-field level).
 /// `--quick`: density 2 at 90° at 4 cells per radius (at 3 it sinks).
 fn floating_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
-    let Part {
-        out,
-        cases,
-        reference,
-        quick,
-        run_case,
-        ..
-    } = *part;
-    let bond = 0.5;
-    let equilibria = super::table_where(
-        reference,
-        "float_sphere_equilibrium.csv",
-        &["D", "theta_deg", "zs_over_R"],
-        |header, cells| {
-            bond_is(header, cells, bond) && cell(header, cells, "root") == Some("primary")
-        },
-    )?;
-    let (path, text) = case_text(cases, "capillary/float_gravity.toml")?;
     // (density ratio, angle, model, force, cells per radius)
-    let runs: &[(f64, u32, &str, &str, u32)] = if quick {
+    let runs: &[(f64, u32, &str, &str, u32)] = if part.quick {
         &[(2.0, 90, "b", "csf", N_PAIR)]
     } else {
         &[
@@ -671,21 +659,86 @@ fn floating_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
             (4.0, 90, "b", "csf", N_PAIR),
         ]
     };
+    floating_at(
+        part,
+        rows,
+        0.5,
+        ("capillary/float_gravity.toml", [3.0, 3.0, 2.53]),
+        runs,
+    )
+}
+
+/// The free sphere floating with gravity at Bond number 0.1
+/// (`cases/capillary/float_low_bond.toml`, the held sphere's box at 4 cells per radius):
+/// against `float_sphere_equilibrium.csv` as at Bond 0.5, at density ratios 0.5, 2 and
+/// 4 (90° and 60°), and at 4 and 30°, where the table has no root (it sinks). Not in
+/// `--quick`.
+fn floating_low_bond(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
+    if part.quick {
+        return Ok(());
+    }
+    let runs: &[(f64, u32, &str, &str, u32)] = &[
+        (2.0, 90, "b", "csf", N_HELD),
+        (0.5, 60, "b", "csf", N_HELD),
+        (4.0, 90, "b", "csf", N_HELD),
+        (4.0, 30, "b", "csf", N_HELD),
+    ];
+    floating_at(
+        part,
+        rows,
+        0.1,
+        ("capillary/float_low_bond.toml", [5.0, 5.0, 3.03]),
+        runs,
+    )
+}
+
+/// The floating spheres of `runs` (density ratio, angle, model, force, cells per radius)
+/// at Bond number `bond` from the case `file` whose sphere's centre is at `at` on its
+/// initial flat interface.
+fn floating_at(
+    part: &Part,
+    rows: &mut Vec<Row>,
+    bond: f64,
+    (file, at): (&str, [f64; 3]),
+    runs: &[(f64, u32, &str, &str, u32)],
+) -> Result<(), String> {
+    let Part {
+        out,
+        cases,
+        reference,
+        run_case,
+        ..
+    } = *part;
+    let equilibria = super::table_where(
+        reference,
+        "float_sphere_equilibrium.csv",
+        &["D", "theta_deg", "zs_over_R"],
+        |header, cells| {
+            bond_is(header, cells, bond) && cell(header, cells, "root") == Some("primary")
+        },
+    )?;
+    let (path, text) = case_text(cases, file)?;
+    let [x, y, level] = at;
+    let placed = format!("positions = [[{x:?}, {y:?}, {level:?}]]");
     for &(density, theta, model, force, n) in runs {
         let expected = equilibria
             .iter()
             .find(|r| (r[0] - density).abs() < 1e-9 && (r[1] - theta as f64).abs() < 1e-9)
             .map(|r| r[2]);
-        // Placed where a flat interface at z = 2.53 meets it at its angle.
-        let z0 = 2.53 - (theta as f64).to_radians().cos();
+        // Placed where the flat interface meets it at its angle.
+        let z0 = level - (theta as f64).to_radians().cos();
         let edited = wetting_edit(
             &text.replace("density = 2.0", &format!("density = {density:?}")),
             ("contact_angle = 90.0", theta),
-            ("positions = [[3.0, 3.0, 2.53]]", [3.0, 3.0, z0]),
+            (&placed, [x, y, z0]),
             (model, force),
         );
         let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
-        let tag = format!("float-D{density}-{theta}-{model}-{force}-N{n}");
+        let tag = if bond == 0.5 {
+            format!("float-D{density}-{theta}-{model}-{force}-N{n}")
+        } else {
+            format!("float-B{bond}-D{density}-{theta}-{model}-{force}-N{n}")
+        };
         let (m, wall, cells) = run_case(&case, n, out, &tag)?;
         let what = format!(
             "floating sphere, B = {bond}, density ratio {density}, {theta} deg, model {}, {}, \
