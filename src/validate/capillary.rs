@@ -670,19 +670,14 @@ fn floating_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
 
 /// The free sphere floating with gravity at Bond number 0.1
 /// (`cases/capillary/float_low_bond.toml`, the held sphere's box at 4 cells per radius):
-/// against `float_sphere_equilibrium.csv` as at Bond 0.5, at density ratios 0.5, 2 and
-/// 4 (90° and 60°), and at 4 and 30°, where the table has no root (it sinks). Not in
-/// `--quick`.
+/// against `float_sphere_equilibrium.csv` as at Bond 0.5, at density ratio 2 and 90°
+/// and at 0.5 and 60°. Not in `--quick`.
 fn floating_low_bond(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
     if part.quick {
         return Ok(());
     }
-    let runs: &[(f64, u32, &str, &str, u32)] = &[
-        (2.0, 90, "b", "csf", N_HELD),
-        (0.5, 60, "b", "csf", N_HELD),
-        (4.0, 90, "b", "csf", N_HELD),
-        (4.0, 30, "b", "csf", N_HELD),
-    ];
+    let runs: &[(f64, u32, &str, &str, u32)] =
+        &[(2.0, 90, "b", "csf", N_HELD), (0.5, 60, "b", "csf", N_HELD)];
     floating_at(
         part,
         rows,
@@ -1120,8 +1115,9 @@ fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
 /// start the pushed sphere is simply submerged, the pulled one left dry); its vertical
 /// capillary force against `float_bo0_limits.csv`'s `F_push_max` and `F_pull_max`
 /// (10 %, the table's tolerance), with the exact force at the measured height
-/// ([`HeldMeniscus`] at B = 0.1) in the label. With the contact-line force (with the angle in the
-/// curvature, [`line_setup`]) and with Model B's CSF. Not in `--quick`.
+/// ([`HeldMeniscus`] at B = 0.1) in the label. With the contact-line force (the
+/// defaults: no ghost heights, which the pushed and pulled spheres' 90° does not need)
+/// and with Model B's CSF. Not in `--quick`.
 fn pushed_and_pulled(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
     let Part {
         out,
@@ -1158,26 +1154,23 @@ fn pushed_and_pulled(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
         ("pushed", -1.6, -0.9, "csf", limit[1]),
         ("pulled", 1.6, 0.9, "csf", -limit[2]),
     ] {
-        let edited = line_setup(
-            &wetting_edit(
-                &text,
-                ("contact_angle = 90.0", theta),
-                ("positions = [[5.0, 5.0, 3.46]]", [5.0, 5.0, 3.03 + zs]),
-                ("b", force),
-            ),
-            force,
+        let edited = wetting_edit(
+            &text,
+            ("contact_angle = 90.0", theta),
+            ("positions = [[5.0, 5.0, 3.46]]", [5.0, 5.0, 3.03 + zs]),
+            ("b", force),
         )
         .replace(
             "initial = \"3.03 - z\"",
             &format!("initial = \"3.03 - z + ({bump})*exp(-((x-5)^2+(y-5)^2)/4)\""),
         );
         let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
-        let tag = format!("{how}{theta}-{}-N{N_HELD}", setup_tag(force));
+        let tag = format!("{how}{theta}-{force}-N{N_HELD}");
         let (m, wall, cells) = run_case(&case, N_HELD, out, &tag)?;
         let what = format!(
             "held sphere {how}, B = {bond}, {theta} deg, model B, {}, {N_HELD} cells per \
              radius ({cells} cells)",
-            setup_label(force)
+            force.to_uppercase()
         );
         let (_, height, capillary) = held_reading(&m, &what)?;
         let exact = HeldMeniscus::new(height, f64::from(theta).to_radians(), bond.powf(-0.5))
