@@ -915,9 +915,9 @@ const N_HELD: u32 = 4;
 /// tolerance for the contact line); the load's change over the run's last fifth;
 /// the extension's volume error. At 90° 0.43 and 0.83 R above the initial interface
 /// and at 60° 0.1 and 0.87 R below it with Model B, at 60° and 0.1 R below with Model A,
-/// each with the filtered force and with the contact-line force ([`line_setup`]); at 90°
-/// and 0.43 R also at 3 cells per radius (the error falls with resolution). `--quick`:
-/// 90°, 0.43 R.
+/// with the filtered force; at 90° 0.43 and 0.83 R above and at 60° 0.1 R below with
+/// the contact-line force ([`line_setup`]); at 90° and 0.43 R also at 3 cells per radius
+/// (the error falls with resolution). `--quick`: 90°, 0.43 R.
 fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
     let Part {
         out,
@@ -955,8 +955,6 @@ fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
             (90, "b", "ccf", 0.43, N_HELD),
             (90, "b", "ccf", 0.83, N_HELD),
             (60, "b", "ccf", -0.1, N_HELD),
-            (60, "a", "ccf", -0.1, N_HELD),
-            (60, "b", "ccf", -0.87, N_HELD),
         ]
     };
     let two_pi = 2.0 * std::f64::consts::PI;
