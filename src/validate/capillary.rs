@@ -715,6 +715,12 @@ fn floating_at(
     let (path, text) = case_text(cases, file)?;
     let [x, y, level] = at;
     let placed = format!("positions = [[{x:?}, {y:?}, {level:?}]]");
+    if !text.contains(&placed) {
+        return Err(format!(
+            "{}: the sphere is not placed by `{placed}`, which the validation edits",
+            path.display()
+        ));
+    }
     for &(density, theta, model, force, n) in runs {
         let expected = equilibria
             .iter()
