@@ -325,8 +325,9 @@ pub fn plot(study: &Study, path: &Path) -> Result<(), String> {
     crate::io::plot::ladder(&levels, &names, path)
 }
 /// The run already finished in `dir` for `case`: its `summary.json` when that is newer
-/// than the case file and read the mesh the case reads now (for a `.geo`, the one its
-/// parameters give: a `--param` override or a study level is another mesh). A run is
+/// than the case file, read the mesh the case reads now (for a `.geo`, the one its
+/// parameters give: a `--param` override or a study level is another mesh) and ran to
+/// the case's end time (when the summary states one). A run is
 /// only written complete, so a summary means a finished run; an edited case or other
 /// mesh parameters make it stale. `None` when there is none or it is stale. The
 /// errors against `[coupling.reference]` are recomputed with the case's reference.
@@ -349,6 +350,12 @@ pub fn finished(
     if expected.is_none() || name(Path::new(&summary.mesh)) != expected {
         return Ok(None);
     }
+    // A run to another end time (a validation that edits it) is another run.
+    if let (Some(flow), Some(&t)) = (&case.flow, summary.metrics.get("end_time")) {
+        if (t - flow.end_time).abs() > 1e-9 * flow.end_time.abs() {
+            return Ok(None);
+        }
+    }
     crate::observe::settling::reference_metrics(case, dir, &mut summary.metrics);
     Ok(Some(summary))
 }
@@ -358,8 +365,9 @@ mod tests {
     use super::*;
     use crate::io::Summary;
 
-    /// Goal: a finished run is read back only for the mesh it ran on: the same case with
-    /// other gmsh parameters (`validate --param h=...`, another study level) is stale.
+    /// Goal: a finished run is read back only for the mesh it ran on and to the end time
+    /// it ran to: the same case with other gmsh parameters (`validate --param h=...`,
+    /// another study level) or another end time is stale.
     #[test]
     fn a_finished_run_is_reused_only_for_its_own_mesh() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -379,6 +387,18 @@ mod tests {
         };
         summary.write(&dir).unwrap();
         assert_eq!(finished(&dir, &case).unwrap().unwrap().cells, 7);
+        let end = case.flow.as_ref().unwrap().end_time;
+        let mut ran = summary.clone();
+        ran.metrics.insert("end_time".into(), end);
+        ran.write(&dir).unwrap();
+        assert_eq!(finished(&dir, &case).unwrap().unwrap().cells, 7);
+        ran.metrics.insert("end_time".into(), 0.5 * end);
+        ran.write(&dir).unwrap();
+        assert!(
+            finished(&dir, &case).unwrap().is_none(),
+            "a run to another end time is stale"
+        );
+        summary.write(&dir).unwrap();
         let mut p = case.mesh_parameters.clone();
         p.insert("h".into(), 0.0004);
         let coarse = case.with_mesh(None, p);
