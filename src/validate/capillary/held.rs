@@ -2,48 +2,11 @@
 //! largest push and pull (`pushed_and_pulled`), against `float_fixed_sphere_force.csv`,
 //! `float_bo0_limits.csv` and the exact axisymmetric meniscus.
 
-use super::{bond_is, case_text, volume_row, wetting_edit, Part};
+use super::{bond_is, case_text, force_label, volume_row, wetting_edit, Part};
 use crate::case::Case;
 use crate::observe::young_laplace::HeldMeniscus;
 use crate::validate::dem::Row;
 use crate::validate::{get, table};
-
-/// The held sphere's contact-line force (`force = "ccf"`) runs with the angle in the
-/// curvature: the level set's extension and the ghost heights (`extension = "distance"`,
-/// `ghost_heights = true`), with which its traced line is where the fluid's meniscus
-/// meets the sphere at its angle (without them the meniscus missed the angle at 60° and
-/// the force was 0.082 against 0.187 × 2πσR). The filtered force (`csf`) keeps the
-/// defaults: with the ghosts its split of the surface cells' force between the sphere and
-/// the fluid is wrong away from 90° (0.065 against 0.203 × 2πσR at 60°).
-fn line_setup(text: &str, force: &str) -> String {
-    if force == "ccf" {
-        text.replace(
-            "force = \"ccf\"",
-            "force = \"ccf\"\nextension = \"distance\"\nghost_heights = true",
-        )
-    } else {
-        text.to_string()
-    }
-}
-
-/// A held sphere's run folder's name for its force: `ccf-ghosts` for the contact-line
-/// force with the angle in the curvature ([`line_setup`]).
-fn setup_tag(force: &str) -> &str {
-    if force == "ccf" {
-        "ccf-ghosts"
-    } else {
-        force
-    }
-}
-
-/// A held sphere's force in a row's label.
-fn setup_label(force: &str) -> String {
-    if force == "ccf" {
-        "CCF with ghost heights and the distance extension".to_string()
-    } else {
-        force.to_uppercase()
-    }
-}
 
 /// A held sphere's run read back: the box's image shift [R], the centre's height above
 /// the far-field level less that shift (the level an isolated sphere would see) [R], and
@@ -58,6 +21,9 @@ fn held_reading(m: &crate::effect::Metrics, what: &str) -> Result<(f64, f64, f64
 /// Cells per sphere radius of the held sphere.
 pub(super) const N_HELD: u32 = 4;
 
+/// The held sphere case's end time, which [`held_spheres`] edits per run.
+const END: &str = "end_time = 16.0";
+
 /// The sphere held across the interface (`cases/capillary/held_sphere.toml`, Bond 0.1):
 /// its vertical capillary force, and its fluid load less that (the pressure force, the
 /// sphere at rest), against `float_fixed_sphere_force.csv`'s `F_cap` and `F_press`
@@ -69,8 +35,10 @@ pub(super) const N_HELD: u32 = 4;
 /// the extension's volume error. At 90° 0.43 and 0.83 R above the initial interface
 /// and at 60° 0.1 and 0.87 R below it with Model B, at 60° and 0.1 R below with Model A,
 /// with the filtered force; at 90° 0.43 and 0.83 R above and at 60° 0.1 R below with
-/// the contact-line force ([`line_setup`]); at 90° and 0.43 R also at 3 cells per radius
-/// (the error falls with resolution). `--quick`: 90°, 0.43 R.
+/// the contact-line force with the angle in the curvature (`ccf-ghosts`,
+/// [`wetting_edit`]); at 90° and 0.43 R also at 3 cells per radius (the error falls
+/// with resolution). To t = 16, the contact-line force's 90° runs to t = 32.
+/// `--quick`: 90°, 0.43 R.
 pub(super) fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
     let Part {
         out,
@@ -93,27 +61,36 @@ pub(super) fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), Strin
         |header, cells| bond_is(header, cells, bond),
     )?;
     let (path, text) = case_text(cases, "capillary/held_sphere.toml")?;
-    // (angle, model, force, centre above the initial flat interface [R], cells per radius);
-    // the contact-line force with the angle in the curvature ([`line_setup`]).
-    let runs: &[(u32, &str, &str, f64, u32)] = if quick {
-        &[(90, "b", "csf", 0.43, N_HELD)]
+    // (angle, model, force, centre above the initial flat interface [R], cells per radius,
+    // end time); `ccf-ghosts`: the contact-line force with the angle in the curvature
+    // ([`wetting_edit`]). Its 90° runs go to t = 32: there the contact line moves a cell
+    // near t = 14 and the load relaxes over some 6 s (0.088 × 2πσR over the last fifth
+    // of t = 16 at 0.43 R).
+    if !text.contains(END) {
+        return Err(format!(
+            "{}: no `{END}`, which the validation edits",
+            path.display()
+        ));
+    }
+    let runs: &[(u32, &str, &str, f64, u32, f64)] = if quick {
+        &[(90, "b", "csf", 0.43, N_HELD, 16.0)]
     } else {
         &[
-            (90, "b", "csf", 0.43, N_HELD),
-            (90, "b", "csf", 0.83, N_HELD),
-            (60, "b", "csf", -0.1, N_HELD),
-            (60, "a", "csf", -0.1, N_HELD),
-            (60, "b", "csf", -0.87, N_HELD),
-            (90, "b", "csf", 0.43, 3),
-            (90, "b", "ccf", 0.43, N_HELD),
-            (90, "b", "ccf", 0.83, N_HELD),
-            (60, "b", "ccf", -0.1, N_HELD),
+            (90, "b", "csf", 0.43, N_HELD, 16.0),
+            (90, "b", "csf", 0.83, N_HELD, 16.0),
+            (60, "b", "csf", -0.1, N_HELD, 16.0),
+            (60, "a", "csf", -0.1, N_HELD, 16.0),
+            (60, "b", "csf", -0.87, N_HELD, 16.0),
+            (90, "b", "csf", 0.43, 3, 16.0),
+            (90, "b", "ccf-ghosts", 0.43, N_HELD, 32.0),
+            (90, "b", "ccf-ghosts", 0.83, N_HELD, 32.0),
+            (60, "b", "ccf-ghosts", -0.1, N_HELD, 16.0),
         ]
     };
     let two_pi = 2.0 * std::f64::consts::PI;
     // The capillary force's error of each run, by its row in `runs`.
     let mut errors = Vec::new();
-    for &(theta, model, force, zs, n) in runs {
+    for &(theta, model, force, zs, n, end) in runs {
         // The table's rows at this angle, by height: (z_s, F_cap, F_press).
         let mut curve: Vec<(f64, f64, f64)> = forces
             .iter()
@@ -130,23 +107,21 @@ pub(super) fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), Strin
                 )
             })
         };
-        let edited = line_setup(
-            &wetting_edit(
-                &text,
-                ("contact_angle = 90.0", theta),
-                ("positions = [[5.0, 5.0, 3.46]]", [5.0, 5.0, 3.03 + zs]),
-                (model, force),
-            ),
-            force,
-        );
+        let edited = wetting_edit(
+            &text,
+            ("contact_angle = 90.0", theta),
+            ("positions = [[5.0, 5.0, 3.46]]", [5.0, 5.0, 3.03 + zs]),
+            (model, force),
+        )
+        .replace(END, &format!("end_time = {end:?}"));
         let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
-        let tag = format!("held{theta}-{zs}-{model}-{}-N{n}", setup_tag(force));
+        let tag = format!("held{theta}-{zs}-{model}-{force}-N{n}");
         let (m, wall, cells) = run_case(&case, n, out, &tag)?;
         let what = format!(
             "held sphere, B = {bond}, {theta} deg, model {}, {}, {n} cells per radius \
-             ({cells} cells)",
+             ({cells} cells, t = {end})",
             model.to_uppercase(),
-            setup_label(force)
+            force_label(force)
         );
         let (shift, height, capillary) = held_reading(&m, &what)?;
         let pressure = get(&m, "particle0_fluid_fz", &what)? / two_pi - capillary;
@@ -234,7 +209,7 @@ pub(super) fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), Strin
         rows.push(volume_row(&m, &what)?);
     }
     // The same sphere at two resolutions: the capillary force's error falls.
-    let key = |r: &(u32, &'static str, &'static str, f64, u32)| (r.0, r.1, r.2, r.3);
+    let key = |r: &(u32, &'static str, &'static str, f64, u32, f64)| (r.0, r.1, r.2, r.3);
     for (coarse, c) in runs.iter().enumerate() {
         let Some(fine) = runs.iter().position(|f| key(f) == key(c) && f.4 > c.4) else {
             continue;

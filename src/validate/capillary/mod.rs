@@ -279,8 +279,8 @@ fn plate(part: &Part, rows: &mut Vec<Row>) -> Result<Series, String> {
 /// The meniscus on a vertical fibre (`cases/capillary/fibre.toml`, a fixed cylinder of
 /// radius l_c): the exact solution as implemented against the table's fibre heights,
 /// then the runs' rise beside the fibre against the exact profile's mean over the same
-/// cells, at 30 and 60 deg with Models A and B at 4 cells per l_c, at 30 deg with
-/// Model B at 6; their histories for `capillary_fibre.png`. `--quick`: 30 deg, Model B,
+/// cells, at 30 and 60 deg with Models A and B at 4 cells per l_c to t = 60, at 30 deg
+/// with Model B at 6 to t = 120; their histories for `capillary_fibre.png`. `--quick`: 30 deg, Model B,
 /// 4 cells per l_c.
 fn fibre(part: &Part, rows: &mut Vec<Row>) -> Result<Series, String> {
     let Part {
@@ -315,30 +315,41 @@ fn fibre(part: &Part, rows: &mut Vec<Row>) -> Result<Series, String> {
         wall_s: 0.0,
     });
     let (path, text) = case_text(cases, "capillary/fibre.toml")?;
-    let runs: &[(u32, &str, u32)] = if quick {
-        &[(30, "b", 4)]
+    for line in ["contact_angle = 30.0", "model = \"b\"", "end_time = 60.0"] {
+        if !text.contains(line) {
+            return Err(format!(
+                "{}: no `{line}`, which the validation edits",
+                path.display()
+            ));
+        }
+    }
+    // (angle, model, cells per l_c, end time): at 6 cells per l_c the rise still grew by
+    // 1 % over the last tenth of t = 60; it is flat from t = 100.
+    let runs: &[(u32, &str, u32, f64)] = if quick {
+        &[(30, "b", 4, 60.0)]
     } else {
         &[
-            (30, "b", 4),
-            (60, "b", 4),
-            (30, "a", 4),
-            (60, "a", 4),
-            (30, "b", 6),
+            (30, "b", 4, 60.0),
+            (60, "b", 4, 60.0),
+            (30, "a", 4, 60.0),
+            (60, "a", 4, 60.0),
+            (30, "b", 6, 120.0),
         ]
     };
     let mut series = Vec::new();
-    for &(theta, model, n) in runs {
+    for &(theta, model, n, end) in runs {
         let edited = text
             .replace(
                 "contact_angle = 30.0",
                 &format!("contact_angle = {theta}.0"),
             )
-            .replace("model = \"b\"", &format!("model = \"{model}\""));
+            .replace("model = \"b\"", &format!("model = \"{model}\""))
+            .replace("end_time = 60.0", &format!("end_time = {end:?}"));
         let case = Case::from_str(&path, &edited).map_err(|e| e.to_string())?;
         let tag = format!("fibre{theta}-{model}-N{n}");
         let (m, wall, cells) = run_case(&case, n, out, &tag)?;
         let what = format!(
-            "fibre meniscus, b = l_c, {theta} deg, model {}, {n} cells per l_c ({cells} cells)",
+            "fibre meniscus, b = l_c, {theta} deg, model {}, {n} cells per l_c ({cells} cells, t = {end})",
             model.to_uppercase()
         );
         let got = get(&m, "fibre_meniscus_rise", &what)?;
@@ -481,15 +492,35 @@ fn free_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
 
 /// A sphere case's text with its material's contact angle line `angle.0` set to
 /// `angle.1` degrees, its insertion line `at.0` to the position `at.1`, and
-/// `[coupling.capillary]`'s model and force.
+/// `[coupling.capillary]`'s model and force. The force `ccf-ghosts` is the contact-line
+/// force with the angle in the curvature: the level set's extension and the ghost
+/// heights (`extension = "distance"`, `ghost_heights = true`), with which the traced line
+/// is where the fluid's meniscus meets the sphere at its angle (without them a held
+/// sphere's meniscus missed the angle at 60° and the force was 0.082 against 0.187 ×
+/// 2πσR). The filtered force (`csf`) keeps the defaults: with the ghosts its split of the
+/// surface cells' force between the sphere and the fluid is wrong away from 90° (0.065
+/// against 0.203 × 2πσR at 60°).
 fn wetting_edit(text: &str, angle: (&str, u32), at: (&str, [f64; 3]), how: (&str, &str)) -> String {
     let [x, y, z] = at.1;
+    let (model, force) = how;
+    let capillary = match force {
+        "ccf-ghosts" => format!(
+            "model = \"{model}\"\nforce = \"ccf\"\nextension = \"distance\"\nghost_heights = true"
+        ),
+        _ => format!("model = \"{model}\"\nforce = \"{force}\""),
+    };
     text.replace(angle.0, &format!("contact_angle = {}.0", angle.1))
         .replace(at.0, &format!("positions = [[{x:?}, {y:?}, {z}]]"))
-        .replace(
-            "model = \"b\"",
-            &format!("model = \"{}\"\nforce = \"{}\"", how.0, how.1),
-        )
+        .replace("model = \"b\"", &capillary)
+}
+
+/// A run's force in a row's label ([`wetting_edit`]'s spelling).
+fn force_label(force: &str) -> String {
+    if force == "ccf-ghosts" {
+        "CCF with ghost heights and the distance extension".to_string()
+    } else {
+        force.to_uppercase()
+    }
 }
 
 /// The cell of column `name` in a reference table's row (`header`, `cells`).
@@ -575,13 +606,18 @@ fn floating_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
 /// The free sphere floating with gravity at Bond number 0.1
 /// (`cases/capillary/float_low_bond.toml`, the held sphere's box at 4 cells per radius):
 /// against `float_sphere_equilibrium.csv` as at Bond 0.5, at density ratio 2 and 90°
-/// and at 0.5 and 60°. Not in `--quick`.
+/// and at 0.5 and 60° with the filtered force, and at 2 and 90° with the contact-line
+/// force and the angle in the curvature (`ccf-ghosts`, [`wetting_edit`]). Not in
+/// `--quick`.
 fn floating_low_bond(part: &Part, rows: &mut Vec<Row>) -> Result<(), String> {
     if part.quick {
         return Ok(());
     }
-    let runs: &[(f64, u32, &str, &str, u32)] =
-        &[(2.0, 90, "b", "csf", N_HELD), (0.5, 60, "b", "csf", N_HELD)];
+    let runs: &[(f64, u32, &str, &str, u32)] = &[
+        (2.0, 90, "b", "csf", N_HELD),
+        (0.5, 60, "b", "csf", N_HELD),
+        (2.0, 90, "b", "ccf-ghosts", N_HELD),
+    ];
     floating_at(
         part,
         rows,
@@ -649,7 +685,7 @@ fn floating_at(
             "floating sphere, B = {bond}, density ratio {density}, {theta} deg, model {}, {}, \
              {n} cells per radius ({cells} cells)",
             model.to_uppercase(),
-            force.to_uppercase()
+            force_label(force)
         );
         let shift = get(&m, "far_field_image_shift", &what)?;
         let got = get(&m, "particle0_height_above_far_field", &what)? - shift;
