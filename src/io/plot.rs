@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::mesh::Vec3;
+use plotters::style::RGBColor;
 
 fn font_file() -> Option<PathBuf> {
     [
@@ -15,6 +16,21 @@ fn font_file() -> Option<PathBuf> {
     .map(PathBuf::from)
     .find(|p| p.is_file())
 }
+
+/// Ten distinct colours (Tableau 10), so that a plot's series (a validation's ten runs,
+/// a ladder's metrics) rarely share one.
+const TABLEAU: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
 
 /// Registers the TrueType font plotters draws text with (once per process).
 pub fn register_font() -> Result<(), String> {
@@ -90,16 +106,7 @@ pub fn plot_xy(
     let (y0, y1) = pad(y0, y1, logy);
     let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let colors = [
-        RED,
-        BLUE,
-        GREEN,
-        MAGENTA,
-        CYAN,
-        BLACK,
-        RGBColor(255, 140, 0),
-        RGBColor(120, 60, 20),
-    ];
+    let colors = TABLEAU;
     macro_rules! draw {
         ($chart:expr) => {{
             let mut chart = $chart;
@@ -203,19 +210,7 @@ pub fn ladder(levels: &[LadderLevel], names: &[String], path: &Path) -> Result<(
     let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let panels = root.split_evenly((1, 2));
-    // Ten distinct colours (Tableau 10), so that a ladder's metrics rarely share one.
-    let colors = [
-        RGBColor(31, 119, 180),
-        RGBColor(255, 127, 14),
-        RGBColor(44, 160, 44),
-        RGBColor(214, 39, 40),
-        RGBColor(148, 103, 189),
-        RGBColor(140, 86, 75),
-        RGBColor(227, 119, 194),
-        RGBColor(127, 127, 127),
-        RGBColor(188, 189, 34),
-        RGBColor(23, 190, 207),
-    ];
+    let colors = TABLEAU;
     for (panel, (xname, xs)) in panels.iter().zip([
         (
             "wall time [s]",
