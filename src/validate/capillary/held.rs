@@ -2,7 +2,7 @@
 //! largest push and pull (`pushed_and_pulled`), against `float_fixed_sphere_force.csv`,
 //! `float_bo0_limits.csv` and the exact axisymmetric meniscus.
 
-use super::{bond_is, case_text, force_label, volume_row, wetting_edit, Part};
+use super::{bond_is, case_text, edits, force_label, volume_row, wetting_edit, Part};
 use crate::case::Case;
 use crate::observe::young_laplace::HeldMeniscus;
 use crate::validate::dem::Row;
@@ -66,12 +66,7 @@ pub(super) fn held_spheres(part: &Part, rows: &mut Vec<Row>) -> Result<(), Strin
     // ([`wetting_edit`]). Its 90° runs go to t = 32: there the contact line moves a cell
     // near t = 14 and the load relaxes over some 6 s (0.088 × 2πσR over the last fifth
     // of t = 16 at 0.43 R).
-    if !text.contains(END) {
-        return Err(format!(
-            "{}: no `{END}`, which the validation edits",
-            path.display()
-        ));
-    }
+    edits(&path, &text, &[END])?;
     let runs: &[(u32, &str, &str, f64, u32, f64)] = if quick {
         &[(90, "b", "csf", 0.43, N_HELD, 16.0)]
     } else {

@@ -315,14 +315,11 @@ fn fibre(part: &Part, rows: &mut Vec<Row>) -> Result<Series, String> {
         wall_s: 0.0,
     });
     let (path, text) = case_text(cases, "capillary/fibre.toml")?;
-    for line in ["contact_angle = 30.0", "model = \"b\"", "end_time = 60.0"] {
-        if !text.contains(line) {
-            return Err(format!(
-                "{}: no `{line}`, which the validation edits",
-                path.display()
-            ));
-        }
-    }
+    edits(
+        &path,
+        &text,
+        &["contact_angle = 30.0", "model = \"b\"", "end_time = 60.0"],
+    )?;
     // (angle, model, cells per l_c, end time): at 6 cells per l_c the rise still grew by
     // 1 % over the last tenth of t = 60; it is flat from t = 100.
     let runs: &[(u32, &str, u32, f64)] = if quick {
@@ -512,6 +509,18 @@ fn wetting_edit(text: &str, angle: (&str, u32), at: (&str, [f64; 3]), how: (&str
     text.replace(angle.0, &format!("contact_angle = {}.0", angle.1))
         .replace(at.0, &format!("positions = [[{x:?}, {y:?}, {z}]]"))
         .replace("model = \"b\"", &capillary)
+}
+
+/// Checks that a case's text holds each of the `lines` a validation edits (an edit that
+/// finds nothing would run the case unedited).
+fn edits(path: &Path, text: &str, lines: &[&str]) -> Result<(), String> {
+    match lines.iter().find(|l| !text.contains(**l)) {
+        Some(line) => Err(format!(
+            "{}: no `{line}`, which the validation edits",
+            path.display()
+        )),
+        None => Ok(()),
+    }
 }
 
 /// A run's force in a row's label ([`wetting_edit`]'s spelling).
